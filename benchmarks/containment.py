@@ -1,0 +1,109 @@
+"""Containment costs nothing per decision: a loaded policy against the same function as plain Python.
+
+    python benchmarks/containment.py [--quick]
+
+Prints the median decision time of a Pong-style policy (i) defined as plain
+Python with the real builtins and (ii) checked and loaded by c2c.program, on
+the same states, in the same run, and their ratio (target: at most 1.2x). It
+also prints what the sandbox costs per episode (fork, limits, JSON result) next
+to playing the same episode in process.
+"""
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+
+from c2c import program, sandbox  # noqa: E402
+from c2c.rollout import play_contained, play_episode  # noqa: E402
+from c2c.schema import objects  # noqa: E402
+
+POLICY = '''\
+import math
+
+LEAD = 5
+DEADZONE = 4.0
+
+def policy(state):
+    objs = objects(state)
+    me = objs.get("player")
+    ball = objs.get("ball")
+    if me is None or ball is None:
+        return "noop"
+    target = ball.y + ball.dy * LEAD
+    if me.y < target - DEADZONE:
+        return "down"
+    if me.y > target + DEADZONE:
+        return "up"
+    return "noop"
+'''
+
+
+def states(n: int) -> list[dict]:
+    out = []
+    for i in range(n):
+        out.append({"player": [[140.0, 40.0 + i % 120]], "player_size": [[4, 15]], "player_velocity": [[0, (i % 5) - 2]],
+                    "enemy": [[16.0, 100.0]], "enemy_size": [[4, 15]], "enemy_velocity": [[0, 1]],
+                    "ball": [[20.0 + i % 100, 60.0 + (i * 7) % 90]], "ball_size": [[2, 4]],
+                    "ball_velocity": [[2, (i % 7) - 3]], "score": [0], "won": False, "lost": False})
+    return out
+
+
+def plain_policy():
+    ns = {"objects": objects}
+    exec(compile(POLICY, "plain.py", "exec"), ns)   # trusted: our own source, real builtins
+    return ns["policy"]
+
+
+def median_ns(fn, sample: list[dict], repeats: int) -> float:
+    """Median over states of the median of ``repeats`` timed calls."""
+    clock = time.perf_counter_ns
+    per_state = []
+    for s in sample:
+        t = []
+        for _ in range(repeats):
+            t0 = clock()
+            fn(s)
+            t.append(clock() - t0)
+        per_state.append(statistics.median(t))
+    return statistics.median(per_state)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    n, repeats, rounds = (300, 5, 3) if args.quick else (300, 25, 7)
+    sample = states(n)
+    plain, loaded = plain_policy(), program.load(POLICY).fn
+    assert [plain(s) for s in sample] == [loaded(s) for s in sample]
+    a, b = [], []
+    for _ in range(rounds):                    # alternate to share the machine's noise
+        a.append(median_ns(plain, sample, repeats))
+        b.append(median_ns(loaded, sample, repeats))
+    pa, pb = statistics.median(a), statistics.median(b)
+    print(f"decision time, median of {n} states x {repeats} calls, {rounds} alternating rounds")
+    print(f"  plain Python policy     {pa / 1000:8.3f} us")
+    print(f"  c2c-loaded policy       {pb / 1000:8.3f} us")
+    print(f"  ratio loaded/plain      {pb / pa:8.3f}   (target <= 1.2)")
+
+    from conftest import TinyEnv
+    episodes = 5 if args.quick else 20
+    t0 = time.perf_counter()
+    for i in range(episodes):
+        play_episode(loaded, TinyEnv(200), seed=i, fallback="noop")
+    inproc = (time.perf_counter() - t0) / episodes
+    t0 = time.perf_counter()
+    for i in range(episodes):
+        play_contained(POLICY, lambda: TinyEnv(200), seed=i, fallback="noop", limits=sandbox.Limits(time_s=30))
+    contained = (time.perf_counter() - t0) / episodes
+    print(f"episode of 200 ticks: in process {inproc * 1000:.2f} ms, sandboxed {contained * 1000:.2f} ms "
+          f"(fork + limits + load + JSON: {1000 * (contained - inproc):.2f} ms per episode)")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,112 @@
+"""The live backend, through the real anthropic SDK over real HTTP to a loopback server."""
+from __future__ import annotations
+
+import json
+import warnings
+
+import pytest
+
+from c2c.llm import (LLM, AnthropicBackend, CassetteStore, LLMAuthError, LLMRefused, LLMUnavailable, Request,
+                     TruncatedReplyWarning)
+from conftest import error_body, message_body
+
+KEY = "sk-ant-api03-TESTKEY-never-store-me-0123456789"
+FAST = {"retry-after-ms": "5"}                # the SDK honours it: retries take milliseconds
+
+
+def key_sent(headers: dict) -> str | None:
+    """The key as the SDK sent it (``x-api-key`` or, in newer SDKs, ``authorization: Bearer``)."""
+    return headers.get("x-api-key") or headers.get("authorization", "").removeprefix("Bearer ") or None
+
+
+def request(**kw):
+    return Request.user("Write a policy for Pong.", model="claude-haiku-4-5", max_tokens=64, **kw)
+
+
+def backend(api, retries=2):
+    return AnthropicBackend(api_key=KEY, base_url=api.url, max_retries=retries, timeout_s=10)
+
+
+def test_success_is_parsed_and_recorded(messages_api, tmp_path):
+    messages_api.script = [(200, message_body("```python\ndef policy(s):\n    return 'up'\n```"), {})]
+    store = CassetteStore(tmp_path)
+    c = LLM("record", store, backend(messages_api)).complete(request(temperature=0.7))
+    assert c.response.text.startswith("```python") and c.response.stop_reason == "end_turn"
+    assert c.response.usage == {"input_tokens": 11, "output_tokens": 7}
+    assert c.response.model == "claude-test-1" and c.provenance["source"] == "anthropic"
+    assert c.provenance["latency_s"] > 0 and c.provenance["usage_estimated"] is False
+    sent = messages_api.received[0]
+    assert sent["path"] == "/v1/messages"
+    assert sent["body"]["model"] == "claude-haiku-4-5" and sent["body"]["max_tokens"] == 64
+    assert sent["body"]["messages"] == [{"role": "user", "content": "Write a policy for Pong."}]
+    assert sent["body"]["temperature"] == 0.7          # sampling settings reach the API
+    assert key_sent(sent["headers"]) == KEY             # the key was used ...
+    assert store.verify() == []
+
+
+def test_rate_limit_then_success_is_retried(messages_api, tmp_path):
+    messages_api.script = [(429, error_body("rate_limit_error", "slow down"), FAST),
+                           (429, error_body("rate_limit_error", "slow down"), FAST),
+                           (200, message_body("fine"), {})]
+    c = LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
+    assert c.response.text == "fine"
+    assert len(messages_api.received) == 3
+
+
+def test_server_errors_until_retries_run_out(messages_api, tmp_path):
+    messages_api.script = [(500, error_body("api_error", "boom"), FAST)]
+    store = CassetteStore(tmp_path)
+    with pytest.raises(LLMUnavailable, match="500.*after 2 retries"):
+        LLM("record", store, backend(messages_api, retries=2)).complete(request())
+    assert len(messages_api.received) == 3              # first try + 2 retries
+    assert store.keys() == []                           # nothing half-stored
+
+
+def test_bad_key_is_a_clear_error_without_retry(messages_api, tmp_path):
+    messages_api.script = [(401, error_body("authentication_error", "invalid x-api-key"), {})]
+    with pytest.raises(LLMAuthError, match="rejected the key.*ANTHROPIC_API_KEY"):
+        LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
+    assert len(messages_api.received) == 1
+
+
+def test_refused_request_is_not_retried(messages_api, tmp_path):
+    messages_api.script = [(400, error_body("invalid_request_error", "max_tokens too large"), {})]
+    with pytest.raises(LLMRefused, match="max_tokens too large"):
+        LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
+    assert len(messages_api.received) == 1
+
+
+def test_truncated_reply_is_flagged(messages_api, tmp_path):
+    messages_api.script = [(200, message_body("```python\ndef policy(s):\n    ret", stop_reason="max_tokens",
+                                              output_tokens=64), {})]
+    store = CassetteStore(tmp_path)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        c = LLM("record", store, backend(messages_api)).complete(request())
+    assert c.response.truncated
+    assert any(issubclass(w.category, TruncatedReplyWarning) for w in caught)
+    assert json.loads(store.path(c.key).read_text())["response"]["truncated"] is True
+
+
+def test_no_key_at_all_says_what_to_do(monkeypatch):
+    monkeypatch.delenv("ANTHROPIC_API_KEY", raising=False)
+    with pytest.raises(LLMAuthError, match="C2C_LLM=replay"):
+        AnthropicBackend()(request())
+
+
+def test_api_key_in_environment_never_reaches_a_cassette(messages_api, tmp_path, monkeypatch):
+    monkeypatch.setenv("ANTHROPIC_API_KEY", KEY)
+    messages_api.script = [(200, message_body("reply one"), {}), (200, message_body("reply two"), {})]
+    store = CassetteStore(tmp_path)
+    live = AnthropicBackend(base_url=messages_api.url, max_retries=0, timeout_s=10)   # key from the env
+    LLM("record", store, live).complete(request())
+    LLM("rewrite", store, live).complete(request(sample=1))
+    assert key_sent(messages_api.received[0]["headers"]) == KEY
+    files = list(tmp_path.rglob("*"))
+    assert len([f for f in files if f.suffix == ".json"]) == 2
+    for f in files:
+        if f.is_file():
+            text = f.read_text()
+            assert KEY not in text and "sk-ant-" not in text
+            assert "x-api-key" not in text.lower() and "bearer" not in text.lower()
+    assert store.verify() == []
