@@ -8,10 +8,6 @@ from pathlib import Path
 
 # Subcommands that later work fills in. They say so and exit non-zero; none pretends.
 NOT_YET = {
-    "synthesize": ("run the discrete revision loop on a game", "issue 4"),
-    "replay": ("re-run a recorded run from its cassettes and check every episode", "issue 4"),
-    "eval": ("evaluate a program on an environment over seeds", "issue 4"),
-    "demo": ("replay the recorded Pong run offline and print its episodes", "issue 4"),
     "transfer": ("Flappy Bird dynamics transfer with constant refitting", "issue 5"),
     "fit": ("synthesize feature maps and fit them with ARS on a MuJoCo task", "issue 6"),
     "eval-fit": ("evaluate a stored continuous champion on seeds", "issue 6"),
@@ -19,6 +15,9 @@ NOT_YET = {
     "results": ("every recorded result beside the paper's", "issue 7"),
 }
 EXIT_NOT_IMPLEMENTED = 3
+EXIT_PENDING = 75          # manual mode stopped at a prompt waiting for an answer
+DEMO_RUN = "fixtures/runs/pong"
+PAPER_PONG = "paper: Pong +18 after 7 calls, 27k tokens, 25,312 env steps before the champion"
 
 
 def _store(args):
@@ -124,6 +123,148 @@ def cmd_envs(args) -> int:
     return 0
 
 
+def _repo_path(rel: str) -> Path:
+    here = Path(rel)
+    if here.exists():
+        return here
+    return Path(__file__).resolve().parents[1] / rel
+
+
+def _run_loop(config, llm, out, progress=True):
+    from c2c.discrete import Revision
+    from c2c.llm import CassetteMiss, PendingAnswer
+    from c2c.memo import Memo
+    try:
+        return Revision(config, llm, out, memo=Memo(), progress=progress).run(), 0
+    except PendingAnswer as e:
+        print(f"\n{e}", file=sys.stderr)
+        return None, EXIT_PENDING
+    except CassetteMiss as e:
+        print(f"\n{e}", file=sys.stderr)
+        return None, 2
+
+
+def cmd_synthesize(args) -> int:
+    from c2c.discrete import Config
+    from c2c.llm import LLM
+    options = json.loads(args.env_options) if args.env_options else {}
+    config = Config(game=args.game, episodes=args.episodes, model=args.model, seed=args.seed, env_options=options)
+    out = Path(args.out or f"runs/{args.game}-s{args.seed}")
+    record, rc = _run_loop(config, LLM(args.llm), out)
+    if record is not None:
+        print(episode_table(record))
+        print(f"run record: {out / 'run.json'}")
+    return rc
+
+
+def episode_table(record) -> str:
+    lines = [f"{'ep':>3} {'score':>7} {'ticks':>7} {'fallbacks':>9}  reply", "-" * 44]
+    for i, ep in enumerate(record.episodes, 1):
+        mark = "  * champion" if record["champion"] and record["champion"]["episode"] == i - 1 else ""
+        reply = "failed" if ep["reply_failure"] else "ok"
+        lines.append(f"{i:>3} {ep['score']!s:>7} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {reply}{mark}")
+    ch, t = record["champion"], record.totals
+    if ch:
+        lines.append(f"champion: episode {ch['episode'] + 1}, score {ch['score']}, {ch['ticks']} ticks, "
+                     f"found after {ch['calls']} calls and {ch['env_steps_before']:,} env steps")
+    est = " (estimated: manual cassettes)" if t["tokens_estimated"] else ""
+    lines.append(f"totals: {t['calls']} calls, {t['input_tokens'] + t['output_tokens']:,} tokens{est}, "
+                 f"{t['env_steps']:,} env steps")
+    return "\n".join(lines)
+
+
+def replay_run(path: Path, progress: bool = True) -> tuple[object, object, str | None]:
+    """Re-run a recorded run from its cassettes (no memo) and compare it episode by episode."""
+    import tempfile
+    from c2c.discrete import Config, Revision
+    from c2c.llm import LLM
+    from c2c.runs import RunRecord
+    recorded = RunRecord.load(path)
+    p = recorded["protocol"]
+    config = Config(**{k: p[k] for k in Config.__dataclass_fields__ if k in p})
+    with tempfile.TemporaryDirectory() as tmp:
+        fresh = Revision(config, LLM("replay"), tmp, memo=None, progress=progress).run()
+    for i, (a, b) in enumerate(zip(recorded.episodes, fresh.episodes), 1):
+        for key in ("score", "ticks", "fallbacks", "program"):
+            if a[key] != b[key]:
+                return recorded, fresh, f"episode {i}: recorded {key} {a[key]!r}, replayed {b[key]!r}"
+    if len(recorded.episodes) != len(fresh.episodes):
+        return recorded, fresh, f"recorded {len(recorded.episodes)} episodes, replayed {len(fresh.episodes)}"
+    return recorded, fresh, None
+
+
+def cmd_replay(args) -> int:
+    from c2c.llm import CassetteMiss
+    try:
+        recorded, fresh, diff = replay_run(Path(args.run), progress=not args.quiet)
+    except CassetteMiss as e:
+        print(f"c2c replay: {e}", file=sys.stderr)
+        return 1
+    print(episode_table(fresh))
+    if diff:
+        print(f"c2c replay: MISMATCH: {diff}", file=sys.stderr)
+        return 1
+    print(f"replay ok: all {len(fresh.episodes)} episodes reproduce their recorded score and length")
+    return 0
+
+
+def cmd_demo(args) -> int:
+    from c2c.llm import CassetteMiss
+    path = _repo_path(DEMO_RUN)
+    if not (path / "run.json").is_file():
+        print(f"c2c demo: the recorded run {path} is missing from this checkout", file=sys.stderr)
+        return 1
+    print(f"Replaying the recorded Pong run {path} offline from its cassettes (no API key, no network).\n"
+          "Its cassettes were recorded through c2c's manual backend, not from the API.")
+    try:
+        recorded, fresh, diff = replay_run(path, progress=not args.quiet)
+    except CassetteMiss as e:
+        print(f"c2c demo: {e}", file=sys.stderr)
+        return 1
+    print(episode_table(fresh))
+    print(PAPER_PONG)
+    champion = fresh.programs[fresh["champion"]["program"]]["source"]
+    print("\nchampion program:\n" + champion)
+    if diff:
+        print(f"c2c demo: the replay does not match the recording: {diff}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_eval(args) -> int:
+    from c2c import sandbox
+    from c2c.discrete import episode_cap
+    from c2c.envs import make
+    from c2c.program import ProgramError, extract_code
+    from c2c.prompts import facts
+    from c2c.rollout import play_contained
+    path = Path(args.program)
+    if (path / "run.json").is_file() or path.suffix == ".json":
+        from c2c.runs import RunRecord
+        rec = RunRecord.load(path)
+        source = rec.programs[rec["champion"]["program"]]["source"]
+    else:
+        source = path.read_text(encoding="utf-8")
+    try:
+        source = extract_code(source)
+        sandbox.load_contained(source)
+    except ProgramError as e:
+        print(f"c2c eval: {path}: {e}", file=sys.stderr)
+        return 2
+    options = {"variant": args.variant} if args.variant else {}
+    env = make(args.env, **options)
+    cap = episode_cap(env) or 20000
+    limits = sandbox.Limits(time_s=30 + 0.005 * cap)
+    fallback = facts(args.env).fallback
+    print(f"{'seed':>6} {'score':>8} {'ticks':>7} {'fallbacks':>9}  end")
+    for seed in args.seeds:
+        ep = play_contained(source, lambda: env, seed=seed, fallback=fallback, limits=limits)
+        end = (ep["stopped"] or {}).get("message") or ("cap" if ep["truncated"] else "won" if ep["won"] else
+                                                        "lost" if ep["lost"] else "ended")
+        print(f"{seed:>6} {ep['score']!s:>8} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {end}")
+    return 0
+
+
 def _not_yet(name: str):
     def run(args) -> int:
         what, issue = NOT_YET[name]
@@ -166,6 +307,29 @@ def build_parser() -> argparse.ArgumentParser:
     e = command("envs", "list every environment, its actions, options and variants")
     e.add_argument("--family", choices=("flappy", "atari", "mujoco"), default=None)
     e.set_defaults(func=cmd_envs)
+
+    sy = command("synthesize", "run the discrete revision loop on a game (writes a run record)")
+    sy.add_argument("game")
+    sy.add_argument("--episodes", type=int, default=20)
+    sy.add_argument("--llm", default=None, help="replay (default, or $C2C_LLM), record, rewrite, live, manual")
+    sy.add_argument("--model", default="claude-haiku-4-5")
+    sy.add_argument("--seed", type=int, default=42)
+    sy.add_argument("--out", default=None, help="run folder (default runs/GAME-sSEED)")
+    sy.add_argument("--env-options", default=None, help="JSON dict of env options, e.g. '{\"variant\": \"heavy\"}'")
+    sy.set_defaults(func=cmd_synthesize)
+    rp = command("replay", "re-run a recorded run from its cassettes; check every episode reproduces")
+    rp.add_argument("run", help="a run folder or its run.json")
+    rp.add_argument("--quiet", action="store_true")
+    rp.set_defaults(func=cmd_replay)
+    ev = command("eval", "evaluate a program (a .py file or a run's champion) on an environment over seeds")
+    ev.add_argument("program")
+    ev.add_argument("--env", required=True)
+    ev.add_argument("--variant", default=None)
+    ev.add_argument("--seeds", type=int, nargs="+", default=[42])
+    ev.set_defaults(func=cmd_eval)
+    dm = command("demo", "replay the recorded Pong run offline and print its episodes and champion")
+    dm.add_argument("--quiet", action="store_true")
+    dm.set_defaults(func=cmd_demo)
 
     for name, (what, issue) in NOT_YET.items():
         sp = command(name, f"[not yet: {issue}] {what}")

@@ -15,6 +15,7 @@ from typing import Any, Callable
 
 from c2c import sandbox
 
+RECORD_VERSION = 2             # bump when the episode record changes: memoised episodes are keyed by it
 LAST_TRANSITIONS = 40          # rows kept for the feedback table (reference-facts section 4)
 SLOW_DECISION_S = 1.0          # a single decision slower than this ends the episode
 
@@ -95,7 +96,7 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
             total_reward += reward
             last.append({"tick": ticks - 1, "state": before, "action": action, "reward": reward,
                          "score": _score(state), "terminated": terminated, "truncated": truncated,
-                         "info": _small(info)})
+                         "won": bool(state.get("won", False)), "lost": bool(state.get("lost", False))})
             if keep_states and ticks % stride == 0:
                 visited.append(before)
                 if len(visited) >= 2 * keep_states:   # keep an even spread over the episode
@@ -111,7 +112,7 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
     return {"seed": seed, "score": _score(state), "return": total_reward, "ticks": ticks,
             "env_steps": ticks, "terminated": bool(terminated), "truncated": bool(truncated),
             "won": bool(state.get("won", False)), "lost": bool(state.get("lost", False)),
-            "errors": errors.to_list(), "fallbacks": fallbacks, "stopped": stopped,
+            "end": info.get("end"), "errors": errors.to_list(), "fallbacks": fallbacks, "stopped": stopped,
             "last": list(last), "states": visited, "wall_s": wall}
 
 
@@ -129,9 +130,6 @@ def _score(state: dict) -> float:
         return s[0]
     return 0
 
-
-def _small(info: dict) -> dict:
-    return {k: v for k, v in info.items() if isinstance(v, (int, float, str, bool)) or v is None}
 
 
 def _play_in_child(program_source: str, env_factory: Callable[[], Any], seed, fallback, keep_last, keep_states):

@@ -24,6 +24,9 @@ class TinyEnv(gym.Env):
         self.action_space = ActionNames(("noop", "left", "right"))
         self.observation_space = StateDict()
 
+    def protocol(self):
+        return {"game": "tiny", "max_ticks": self.length}
+
     def _obs(self):
         return {"player": [[float(self.x), 90.0]], "player_size": [[10, 4]], "player_velocity": [[0.0, 0.0]],
                 "ball": [[float(self.bx), 50.0]], "ball_size": [[2, 2]], "ball_velocity": [[self.bdx, 0.0]],

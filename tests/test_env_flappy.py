@@ -67,7 +67,7 @@ def test_free_fall_hits_the_ground_on_tick_25():
     env = FlappyBird()
     states, _, (state, reward, terminated, truncated, info) = play(env, lambda s: "noop", 100)
     assert len(states) - 1 == 25 and info["tick"] == 25
-    assert terminated and not truncated and info["cause"] == "ground"
+    assert terminated and not truncated and info["end"] == "ground"
     assert state["lost"] is True and state["won"] is False
     assert bird_y(states[13]) == pytest.approx(356.65, abs=ROUNDING)
     assert bird_y(states[24]) == pytest.approx(521.65, abs=ROUNDING)
@@ -96,7 +96,7 @@ def test_flapping_every_tick_hits_the_ceiling_on_tick_24():
     # y_23 = 13.95 (alive), y_24 = 3.6, so tick 24.
     env = FlappyBird()
     states, _, (state, _, terminated, _, info) = play(env, lambda s: "flap", 100)
-    assert info["tick"] == 24 and terminated and info["cause"] == "ceiling"
+    assert info["tick"] == 24 and terminated and info["end"] == "ceiling"
     assert bird_y(states[23]) == pytest.approx(13.95, abs=ROUNDING)
     assert bird_y(state) == pytest.approx(3.6, abs=ROUNDING)
 
@@ -107,7 +107,7 @@ def test_hovering_under_the_first_gap_hits_the_pipe_on_tick_85():
     env = FlappyBird()
     _, _, (_, _, terminated, _, info) = play(
         env, lambda s: "flap" if bird_y(s) + s["bird_velocity"][0][1] > 450 else "noop", 200)
-    assert terminated and info == {"tick": 85, "score": 0, "cause": "pipe"}
+    assert terminated and info == {"tick": 85, "score": 0, "end": "pipe"}
 
 
 def test_first_pipe_scores_on_tick_102():
@@ -126,8 +126,8 @@ def test_survives_the_cap_with_score_311():
     env = FlappyBird()
     states, rewards, (state, _, terminated, truncated, info) = play(env, keep_alive, 30_000)
     assert len(states) - 1 == 20_000
-    assert truncated and not terminated and "cause" not in info
-    assert info == {"tick": 20_000, "score": 311} and sum(rewards) == 311
+    assert truncated and not terminated and info["end"] == "cap"
+    assert info == {"tick": 20_000, "score": 311, "end": "cap"} and sum(rewards) == 311
     assert state["score"] == [311] and state["lost"] is False
     with pytest.raises(RuntimeError):
         env.step("noop")

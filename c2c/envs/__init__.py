@@ -46,7 +46,7 @@ def register_fallback(resolver: Callable[[str], EnvSpec | None]) -> None:
     _FALLBACKS.append(resolver)
 
 
-FAMILIES = ("flappy",)
+FAMILIES = ("flappy", "atari", "mujoco")
 
 
 def _load_families() -> None:

@@ -251,9 +251,8 @@ class FlappyBird(gym.Env):
         terminated = cause is not None
         truncated = not terminated and self.max_ticks is not None and self._tick >= self.max_ticks
         self._done = terminated or truncated
-        info = {"tick": self._tick, "score": self._score}
-        if terminated:
-            info["cause"] = cause
+        info = {"tick": self._tick, "score": self._score,
+                "end": cause if terminated else ("cap" if truncated else None)}
         return self._observation(), float(reward), terminated, truncated, info
 
     # --- physics -----------------------------------------------------------------
