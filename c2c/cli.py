@@ -8,7 +8,6 @@ from pathlib import Path
 
 # Subcommands that later work fills in. They say so and exit non-zero; none pretends.
 NOT_YET = {
-    "transfer": ("Flappy Bird dynamics transfer with constant refitting", "issue 5"),
     "fit": ("synthesize feature maps and fit them with ARS on a MuJoCo task", "issue 6"),
     "eval-fit": ("evaluate a stored continuous champion on seeds", "issue 6"),
     "latency": ("measure decision latency of recorded champions", "issue 7"),
@@ -330,6 +329,11 @@ def build_parser() -> argparse.ArgumentParser:
     dm = command("demo", "replay the recorded Pong run offline and print its episodes and champion")
     dm.add_argument("--quiet", action="store_true")
     dm.set_defaults(func=cmd_demo)
+
+    from c2c import transfer
+    tr = command("transfer", "Flappy Bird dynamics transfer: zero-shot, then refit the constants where it fails")
+    transfer.add_arguments(tr)
+    tr.set_defaults(func=transfer.run_cli)
 
     for name, (what, issue) in NOT_YET.items():
         sp = command(name, f"[not yet: {issue}] {what}")

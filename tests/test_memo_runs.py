@@ -107,7 +107,7 @@ def test_c2c_help_lists_every_subcommand_on_one_line():
         assert any(line.strip().startswith(name + " ") for line in lines), name
 
 
-@pytest.mark.parametrize("name", ["transfer", "fit", "latency"])
+@pytest.mark.parametrize("name", ["fit", "eval-fit", "latency"])
 def test_unfinished_subcommands_say_so_and_fail(name):
     out = subprocess.run([sys.executable, "-m", "c2c.cli", name], capture_output=True, text=True)
     assert out.returncode != 0 and "not implemented yet" in out.stderr

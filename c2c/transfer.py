@@ -1,0 +1,162 @@
+"""The Flappy Bird dynamics-transfer study: a fixed program on eight changed games.
+
+For each dynamics change (:data:`c2c.envs.flappy.VARIANTS`) the program is first
+played unchanged (zero-shot, 20,000-tick cap); where it dies before the cap, its
+numeric constants are refitted (:mod:`c2c.refit`) with no LLM call, and the
+refitted program is reported with the env steps the search spent and the
+constants it moved.
+
+    c2c transfer fixtures/runs/flappy --refit coordinate cma --cma-budget 400000 \\
+        --out fixtures/transfer/flappy.json
+"""
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+from pathlib import Path
+from typing import Sequence
+
+from c2c import refit as _refit
+from c2c.envs.flappy import MAX_TICKS, VARIANTS
+from c2c.parallel import make_executor
+
+ALL_EIGHT = tuple(VARIANTS)
+FORMAT = "c2c-transfer-1"
+PROGRAM_CHECK_TIME_S = 10.0
+
+
+def zero_shot(source: str, variants: Sequence[str], executor, cap: int = MAX_TICKS) -> dict[str, dict]:
+    """One unchanged rollout per variant (one ordered batch)."""
+    results = executor.map(_refit.survival, [(source, v, cap) for v in variants])
+    return dict(zip(variants, results))
+
+
+def transfer(program_source: str, variants: Sequence[str] = ALL_EIGHT, refit: str = "coordinate",
+             budget: int | None = None, executor=None, cap: int = MAX_TICKS, progress: bool = False) -> dict:
+    """Zero-shot survival on each variant, and a refit of every cell that fails before ``cap``.
+
+    ``budget`` is in env steps per refitted cell (required for ``cma``; for
+    ``coordinate`` None means the full two passes). Returns a JSON-able dict
+    with one row per variant; :func:`table` formats it.
+    """
+    from c2c import sandbox
+    unknown = [v for v in variants if v not in VARIANTS]
+    if unknown:
+        raise ValueError(f"unknown variant(s) {', '.join(unknown)}; valid ones are: {', '.join(VARIANTS)}")
+    if refit not in _refit.METHODS:
+        raise ValueError(f"unknown refit method {refit!r}; use one of: {', '.join(_refit.METHODS)}")
+    # module-level code runs first in a contained child; the rollouts then run in capped workers
+    sandbox.load_contained(program_source, limits=sandbox.Limits(time_s=PROGRAM_CHECK_TIME_S))
+    own = executor is None
+    executor = executor or make_executor("process")
+    try:
+        frozen = zero_shot(program_source, list(variants), executor, cap)
+        rows = []
+        for v in variants:
+            z = frozen[v]
+            row = {"variant": v, "zero_shot": z["ticks"], "zero_shot_end": z["end"],
+                   "refit": None, "env_steps": 0, "moved": [], "refit_end": None}
+            if z["ticks"] < cap:
+                r = _refit.refit(program_source, v, refit, budget=budget, executor=executor, cap=cap,
+                                 progress=progress)
+                row.update(refit=r.after, env_steps=r.env_steps, rollouts=r.rollouts, moved=r.moved,
+                           source=r.source, errors=r.errors)
+            rows.append(row)
+    finally:
+        if own:
+            executor.close()
+    return {"method": refit, "budget": budget, "cap": cap, "rows": rows}
+
+
+def table(study: dict) -> str:
+    """The study as a text table: variant, zero-shot ticks, refit ticks, env steps, constants moved."""
+    head = f"{'variant':<9} {'zero-shot':>9} {'refit':>7} {'env steps':>11}  constants moved"
+    lines = [f"refit: {study['method']}" + (f", budget {study['budget']:,} env steps per cell"
+                                           if study.get("budget") else ", full two passes"), head]
+    for r in study["rows"]:
+        refitted = "-" if r["refit"] is None else str(r["refit"])
+        moved = _refit.format_moved(r["moved"]) if r["refit"] is not None else "(survives unchanged)"
+        lines.append(f"{r['variant']:<9} {r['zero_shot']:>9} {refitted:>7} {r['env_steps']:>11,}  {moved}")
+    return "\n".join(lines)
+
+
+def load_program(path: str | Path) -> str:
+    """A program's source: a run folder's or run.json's champion, or a .py file."""
+    from c2c.program import extract_code
+    path = Path(path)
+    if path.is_dir() or path.suffix == ".json":
+        from c2c.runs import RunRecord
+        rec = RunRecord.load(path)
+        if not rec["champion"]:
+            raise ValueError(f"{rec.path} has no champion yet")
+        return rec.programs[rec["champion"]["program"]]["source"]
+    return extract_code(path.read_text(encoding="utf-8"))
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("program", metavar="RUN|PROGRAM",
+                        help="a run folder or run.json (its champion is used), or a .py program")
+    parser.add_argument("--variants", nargs="+", default=list(ALL_EIGHT), choices=ALL_EIGHT, metavar="VARIANT",
+                        help=f"dynamics changes to study (default all eight: {' '.join(ALL_EIGHT)})")
+    parser.add_argument("--refit", nargs="+", default=["coordinate"], choices=_refit.METHODS,
+                        help="search method(s); several run one after the other (default coordinate)")
+    parser.add_argument("--budget", type=int, default=None,
+                        help="env steps per refitted cell (coordinate: default the full two passes)")
+    parser.add_argument("--cma-budget", type=int, default=None,
+                        help="env steps per cell for cma when it differs from --budget")
+    parser.add_argument("--workers", type=int, default=None, help="rollout processes (default all cores)")
+    parser.add_argument("--out", default=None, help="write the full results as JSON here")
+
+
+def command(args) -> str:
+    """The ``c2c transfer`` command line that regenerates these results."""
+    parts = ["c2c", "transfer", str(args.program)]
+    if list(args.variants) != list(ALL_EIGHT):
+        parts += ["--variants", *args.variants]
+    parts += ["--refit", *args.refit]
+    if args.budget is not None:
+        parts += ["--budget", str(args.budget)]
+    if args.cma_budget is not None:
+        parts += ["--cma-budget", str(args.cma_budget)]
+    if args.out:
+        parts += ["--out", str(args.out)]
+    return " ".join(shlex.quote(p) for p in parts)
+
+
+def run_cli(args) -> int:
+    from c2c.program import ProgramError
+    try:
+        source = load_program(args.program)
+    except (OSError, ValueError, ProgramError) as e:
+        print(f"c2c transfer: {args.program}: {e}", file=sys.stderr)
+        return 2
+    budgets = {m: (args.cma_budget if m == "cma" and args.cma_budget else args.budget) for m in args.refit}
+    if "cma" in budgets and budgets["cma"] is None:
+        print("c2c transfer: --refit cma needs --budget or --cma-budget (env steps per cell)", file=sys.stderr)
+        return 2
+    out = {"format": FORMAT, "command": command(args),
+           "program": {"from": str(args.program), "source": source}, "studies": {}}
+    executor = make_executor("process", args.workers)
+    try:
+        for method in args.refit:
+            study = transfer(source, args.variants, method, budget=budgets[method], executor=executor)
+            out["studies"][method] = study
+            print(table(study) + "\n")
+    except ProgramError as e:
+        print(f"c2c transfer: {args.program}: {e}", file=sys.stderr)
+        return 2
+    finally:
+        executor.close()
+    if args.out:
+        from c2c.llm.store import atomic_write_text
+        atomic_write_text(Path(args.out), json.dumps(out, indent=1, ensure_ascii=False) + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
+if __name__ == "__main__":      # python -m c2c.transfer ..., the same as `c2c transfer ...`
+    import argparse
+    _parser = argparse.ArgumentParser(prog="c2c transfer", description=__doc__.splitlines()[0])
+    add_arguments(_parser)
+    sys.exit(run_cli(_parser.parse_args()))

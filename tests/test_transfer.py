@@ -1,0 +1,82 @@
+"""The transfer study: zero-shot on each variant, refit where it fails; same result on any workers."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import pytest
+
+from c2c import transfer
+from c2c.parallel import SerialExecutor, make_executor
+
+ROOT = Path(__file__).resolve().parents[1]
+FLAPPY_RUN = ROOT / "fixtures/runs/flappy/run.json"
+SMALL_CAP = 3000
+VARIANTS = ["heavy", "narrow", "inverted"]
+
+
+@pytest.fixture(scope="module")
+def champion() -> str:
+    return transfer.load_program(FLAPPY_RUN)
+
+
+def test_study_is_the_same_serial_and_on_two_workers(champion):
+    serial = transfer.transfer(champion, VARIANTS, "coordinate", budget=20_000,
+                               executor=SerialExecutor(), cap=SMALL_CAP)
+    with make_executor("process", 2) as pool:
+        parallel = transfer.transfer(champion, VARIANTS, "coordinate", budget=20_000,
+                                     executor=pool, cap=SMALL_CAP)
+        cma = transfer.transfer(champion, ["narrow"], "cma", budget=10_000, executor=pool, cap=SMALL_CAP)
+    assert serial == parallel
+    rows = {r["variant"]: r for r in serial["rows"]}
+    assert rows["heavy"]["zero_shot"] == SMALL_CAP and rows["heavy"]["refit"] is None
+    assert rows["narrow"]["zero_shot"] < SMALL_CAP and rows["narrow"]["refit"] > rows["narrow"]["zero_shot"]
+    assert rows["inverted"]["env_steps"] > 0
+    assert cma == transfer.transfer(champion, ["narrow"], "cma", budget=10_000,
+                                    executor=SerialExecutor(), cap=SMALL_CAP)
+    text = transfer.table(serial)
+    assert "narrow" in text and "(survives unchanged)" in text
+
+
+def test_unknown_variant_and_method_are_refused(champion):
+    with pytest.raises(ValueError, match="unknown variant"):
+        transfer.transfer(champion, ["sideways"], executor=SerialExecutor())
+    with pytest.raises(ValueError, match="unknown refit method"):
+        transfer.transfer(champion, ["heavy"], "annealing", executor=SerialExecutor())
+
+
+def test_cli_writes_the_results_and_the_command(tmp_path, champion, capsys):
+    prog = tmp_path / "p.py"
+    prog.write_text(champion)
+    out = tmp_path / "t.json"
+    parser = argparse.ArgumentParser()
+    transfer.add_arguments(parser)
+    args = parser.parse_args([str(prog), "--variants", "narrow", "--refit", "coordinate", "--budget",
+                              "30000", "--workers", "1", "--out", str(out)])
+    assert transfer.run_cli(args) == 0
+    data = json.loads(out.read_text())
+    assert data["command"].startswith("c2c transfer ") and "--budget 30000" in data["command"]
+    row = data["studies"]["coordinate"]["rows"][0]
+    assert row["variant"] == "narrow" and row["refit"] > row["zero_shot"]
+    assert "narrow" in capsys.readouterr().out
+
+
+def test_cli_refuses_cma_without_a_budget(tmp_path, champion, capsys):
+    parser = argparse.ArgumentParser()
+    transfer.add_arguments(parser)
+    args = parser.parse_args([str(FLAPPY_RUN), "--refit", "cma"])
+    assert transfer.run_cli(args) == 2
+    assert "budget" in capsys.readouterr().err
+
+
+def test_stored_study_is_consistent():
+    path = ROOT / "fixtures/transfer/flappy.json"
+    data = json.loads(path.read_text())
+    assert data["command"].startswith("c2c transfer ")
+    for study in data["studies"].values():
+        assert [r["variant"] for r in study["rows"]] == list(transfer.ALL_EIGHT)
+        for r in study["rows"]:
+            assert (r["refit"] is None) == (r["zero_shot"] == study["cap"])
+            if r["refit"] is not None:
+                assert r["refit"] >= r["zero_shot"] and r["env_steps"] > 0
