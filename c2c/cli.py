@@ -6,14 +6,6 @@ import json
 import sys
 from pathlib import Path
 
-# Subcommands that later work fills in. They say so and exit non-zero; none pretends.
-NOT_YET = {
-    "fit": ("synthesize feature maps and fit them with ARS on a MuJoCo task", "issue 6"),
-    "eval-fit": ("evaluate a stored continuous champion on seeds", "issue 6"),
-    "latency": ("measure decision latency of recorded champions", "issue 7"),
-    "results": ("every recorded result beside the paper's", "issue 7"),
-}
-EXIT_NOT_IMPLEMENTED = 3
 EXIT_PENDING = 75          # manual mode stopped at a prompt waiting for an answer
 DEMO_RUN = "fixtures/runs/pong"
 PAPER_PONG = "paper: Pong +18 after 7 calls, 27k tokens, 25,312 env steps before the champion"
@@ -264,14 +256,6 @@ def cmd_eval(args) -> int:
     return 0
 
 
-def _not_yet(name: str):
-    def run(args) -> int:
-        what, issue = NOT_YET[name]
-        print(f"c2c {name}: not implemented yet ({issue}: {what}). Nothing was run.", file=sys.stderr)
-        return EXIT_NOT_IMPLEMENTED
-    return run
-
-
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="c2c", description="Code to Control: LLM-written controllers that run as policies.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
@@ -335,10 +319,20 @@ def build_parser() -> argparse.ArgumentParser:
     transfer.add_arguments(tr)
     tr.set_defaults(func=transfer.run_cli)
 
-    for name, (what, issue) in NOT_YET.items():
-        sp = command(name, f"[not yet: {issue}] {what}")
-        sp.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
-        sp.set_defaults(func=_not_yet(name))
+    from c2c import continuous, latency, results
+    ft = command("fit", "synthesize feature maps and fit them with ARS on a MuJoCo task")
+    continuous.add_fit_arguments(ft)
+    ft.set_defaults(func=continuous.run_fit_cli)
+    ef = command("eval-fit", "evaluate a stored continuous champion on seeds")
+    continuous.add_eval_arguments(ef)
+    ef.set_defaults(func=continuous.run_eval_cli)
+    la = command("latency", "decision latency of the recorded champions, beside PPO and the paper's figures")
+    latency.add_arguments(la)
+    la.set_defaults(func=latency.run_cli)
+    rs = command("results", "every recorded run and champion beside the paper's tables")
+    results.add_arguments(rs)
+    rs.set_defaults(func=results.run_cli)
+
     # argparse wraps long subcommand names onto two lines; list them one per line ourselves.
     width = max(len(name) for name in sub.choices) + 2
     p.epilog = "commands:\n" + "\n".join(

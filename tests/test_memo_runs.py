@@ -99,15 +99,18 @@ def test_run_record_errors_are_clear(tmp_path):
         rec.add_time("thinking", 1)
 
 
+COMMANDS = ["llm", "cache", "envs", "synthesize", "replay", "eval", "demo", "transfer", "fit", "eval-fit",
+            "latency", "results"]
+
+
 def test_c2c_help_lists_every_subcommand_on_one_line():
     out = subprocess.run([sys.executable, "-m", "c2c.cli", "--help"], capture_output=True, text=True)
-    from c2c.cli import NOT_YET
     lines = out.stdout.splitlines()
-    for name in ["llm", "cache", "envs", *NOT_YET]:
+    for name in COMMANDS:
         assert any(line.strip().startswith(name + " ") for line in lines), name
 
 
-@pytest.mark.parametrize("name", ["fit", "eval-fit", "latency"])
-def test_unfinished_subcommands_say_so_and_fail(name):
-    out = subprocess.run([sys.executable, "-m", "c2c.cli", name], capture_output=True, text=True)
-    assert out.returncode != 0 and "not implemented yet" in out.stderr
+@pytest.mark.parametrize("name", ["fit", "eval-fit", "latency", "results", "transfer"])
+def test_every_subcommand_has_its_own_help(name):
+    out = subprocess.run([sys.executable, "-m", "c2c.cli", name, "--help"], capture_output=True, text=True)
+    assert out.returncode == 0 and "usage: c2c " + name in out.stdout

@@ -1,0 +1,412 @@
+"""Decision latency: how long one ``policy(state)`` takes, beside a PPO network and an LLM call.
+
+The protocol of the paper (reference-facts section 5): play one episode of the
+champion and keep ``states`` (300) of the states it visits, evenly spread; time
+``policy(state)`` on each of them ``repeats`` (5) times with ``perf_counter_ns``,
+take the median per state, then the median and the 5th/95th percentiles across
+states. The object API is included: a champion builds ``objects(state)`` itself.
+
+Rows measured side by side, in one process:
+
+- every recorded discrete champion (``fixtures/runs/*/run.json``): the episode
+  that yields the states is played in the sandbox; the program is then loaded
+  with :func:`c2c.sandbox.load_contained` and timed here;
+- every stored continuous champion (``clip(W @ normalize(phi(o, t)))``, or the
+  raw-observation linear baseline) on the states of one test episode;
+- Stable-Baselines3 PPO policies with UNTRAINED weights (the forward pass costs
+  the same): ``CnnPolicy.predict`` on a 4x84x84 uint8 Atari frame stack and
+  ``MlpPolicy.predict`` on the MuJoCo states above, torch on the CPU with
+  ``torch.set_num_threads(1)``, so that every row is one single-threaded decision;
+- the LLM call: the latency recorded in API cassettes (provenance ``anthropic``);
+  manual cassettes record none, and then the paper's 1.29 s is shown, labelled
+  as the paper's.
+
+    c2c latency [--states 300] [--repeats 5] [--json latency.json]
+"""
+from __future__ import annotations
+
+import json
+import platform
+import statistics
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+DEFAULT_STATES = 300
+DEFAULT_REPEATS = 5
+FORMAT = "c2c-latency-1"
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "fixtures" / "runs"
+CONTINUOUS = ROOT / "fixtures" / "continuous"
+CASSETTES = ROOT / "cassettes"
+ATARI_FRAMES = (4, 84, 84)            # the Atari preprocessing stack PPO sees
+ATARI_ACTIONS = 6                     # Pong's full ALE action set
+FRAME_SEED = 0
+
+# Published figures (reference-facts section 5), in seconds.
+PAPER = (
+    ("paper: c2c controller (Apple M4 Max)", 11.4e-6),
+    ("paper: PPO policy", 76.5e-6),
+    ("paper: WorldCoder planning, per action", 46e-3),
+)
+PAPER_LLM_S = 1.29
+
+CNN = "PPO CnnPolicy predict (4x84x84 frames, untrained)"
+MLP = "PPO MlpPolicy predict (MuJoCo observation, untrained)"
+
+
+# ----------------------------------------------------------------------------- the measurement
+
+
+def time_per_state(policy: Callable[[Any], Any], states: Sequence[Any], repeats: int = DEFAULT_REPEATS,
+                   clock: Callable[[], int] = time.perf_counter_ns) -> list[float]:
+    """The median of ``repeats`` timings of ``policy(state)`` for each state, in nanoseconds."""
+    if repeats < 1:
+        raise ValueError("repeats must be at least 1")
+    medians = []
+    for state in states:
+        times = []
+        for _ in range(repeats):
+            t0 = clock()
+            policy(state)
+            times.append(clock() - t0)
+        medians.append(statistics.median(times))
+    return medians
+
+
+def summarize(per_state_ns: Sequence[float]) -> dict:
+    """Median, 5th and 95th percentile (linear interpolation) across states, in seconds."""
+    if not per_state_ns:
+        raise ValueError("no states were timed")
+    x = np.asarray(per_state_ns, dtype=np.float64) / 1e9
+    return {"median_s": float(np.median(x)), "p5_s": float(np.percentile(x, 5)),
+            "p95_s": float(np.percentile(x, 95))}
+
+
+def measure(name: str, policy: Callable[[Any], Any], states: Sequence[Any], repeats: int = DEFAULT_REPEATS,
+            *, kind: str = "controller", note: str = "", clock: Callable[[], int] = time.perf_counter_ns) -> dict:
+    """One measured row of the table."""
+    per_state = time_per_state(policy, states, repeats, clock)
+    return {"name": name, "kind": kind, "source": "measured", "states": len(states), "repeats": repeats,
+            **summarize(per_state), "note": note}
+
+
+def skipped(name: str, kind: str, why: str) -> dict:
+    return {"name": name, "kind": kind, "source": "skipped", "states": 0, "repeats": 0,
+            "median_s": None, "p5_s": None, "p95_s": None, "note": why}
+
+
+# ----------------------------------------------------------------------------- discrete champions
+
+
+def discrete_runs(root: Path = RUNS) -> list[Path]:
+    """Recorded discrete runs with a champion, in name order."""
+    from c2c.runs import RunRecord, RunRecordError
+    out = []
+    for path in sorted(root.glob("*/run.json")):
+        try:
+            rec = RunRecord.load(path)
+        except RunRecordError:
+            continue
+        if rec["kind"] == "discrete" and rec["champion"]:
+            out.append(path)
+    return out
+
+
+def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
+    """The champion of a recorded run and ``states`` states of one episode it plays (in the sandbox).
+
+    The episode uses the run's own protocol (game, env options, reset seed,
+    fallback), so it replays the champion's recorded episode.
+    """
+    from c2c import sandbox
+    from c2c.discrete import episode_cap
+    from c2c.envs import make
+    from c2c.rollout import play_contained
+    from c2c.runs import RunRecord
+    rec = RunRecord.load(run)
+    p = rec["protocol"]
+    source = rec.programs[rec["champion"]["program"]]["source"]
+    env = make(p["game"], **p["env_options"])
+    limits = sandbox.Limits(time_s=30.0 + 0.005 * (episode_cap(env) or 20000))
+    ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits,
+                        keep_states=states)
+    if ep["stopped"]:
+        raise RuntimeError(f"{rec.path}: the champion's episode was stopped: {ep['stopped']['message']}")
+    return {"game": p["game"], "run": str(rec.path), "source": source, "states": ep["states"],
+            "score": ep["score"], "ticks": ep["ticks"]}
+
+
+def load_policy(source: str, sample_state: dict) -> Callable[[dict], Any]:
+    """The champion's ``policy`` loaded through the sandbox's checks (module code runs contained first)."""
+    from c2c import sandbox
+    return sandbox.load_contained(source, "policy", sample_args=(sample_state,)).fn
+
+
+# ----------------------------------------------------------------------------- continuous champions
+
+
+def continuous_champions(root: Path = CONTINUOUS, runs: Path = RUNS) -> list[Path]:
+    """Stored continuous champions: fixtures/continuous/*.json and runs' champion/baseline files."""
+    from c2c.continuous import CHAMPION_FORMAT
+    found = []
+    for path in sorted(root.glob("*.json")) + sorted(runs.glob("*/champion.json")) + sorted(runs.glob("*/baseline.json")):
+        try:
+            if json.loads(path.read_text(encoding="utf-8")).get("format") == CHAMPION_FORMAT:
+                found.append(path)
+        except (OSError, ValueError):
+            continue
+    return found
+
+
+def _continuous_episode(champion: dict, seed: int, states: int) -> list:
+    """Runs in a sandboxed child: one episode of the stored champion, ``states`` (state, t) pairs kept."""
+    from c2c import program
+    from c2c.continuous import make_env
+    terms = program.load(champion["source"], "terms", 2).fn if champion["source"] is not None else None
+    policy = linear_policy(champion, terms)
+    env = make_env(champion["task"], champion.get("env_options"))
+    state, _ = env.reset(seed=seed)
+    visited, t, done = [], 0, False
+    while not done:
+        visited.append([state, t])
+        state, _, terminated, truncated, _ = env.step(policy((state, t)))
+        t, done = t + 1, terminated or truncated
+    env.close()
+    return evenly(visited, states)
+
+
+def evenly(items: list, n: int) -> list:
+    """At most ``n`` items, evenly spread over ``items``."""
+    if len(items) <= n:
+        return list(items)
+    return [items[i * len(items) // n] for i in range(n)]
+
+
+def linear_policy(champion: dict, terms: Callable | None) -> Callable[[tuple], np.ndarray]:
+    """``(state, t) -> clip(W @ normalize(phi(state, t)), low, high)``; ``terms`` None: phi is the raw observation."""
+    from c2c import ars
+    from c2c.continuous import make_env
+    from c2c.envs.mujoco import to_vector
+    W = np.asarray(champion["W"], dtype=np.float64)
+    frozen = ars.Normalizer.from_dict(champion["normalizer"]).frozen()
+    shift, scale = frozen.shift, frozen.scale
+    env = make_env(champion["task"], champion.get("env_options"))
+    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
+    env.close()
+
+    def policy(item):
+        state, t = item
+        x = to_vector(state) if terms is None else np.asarray(terms(state, t), dtype=np.float64)
+        return np.minimum(np.maximum(W @ ((x - shift) / scale), low), high)
+    return policy
+
+
+def continuous_champion(path: str | Path, states: int = DEFAULT_STATES) -> dict:
+    """A stored champion, its policy (loaded through the sandbox) and the states of its first test episode."""
+    from c2c import sandbox
+    from c2c.continuous import TEST_SEEDS, load_champion
+    champion = load_champion(path)
+    seed = (champion.get("test") or {}).get("seeds", TEST_SEEDS)[0]
+    outcome = sandbox.run(_continuous_episode, champion, seed, states, limits=sandbox.Limits(time_s=120.0))
+    if not outcome.ok:
+        raise RuntimeError(f"{path}: the champion's episode failed: {outcome.error}")
+    visited = [(s, t) for s, t in outcome.value]
+    terms = None
+    if champion["source"] is not None:
+        terms = sandbox.load_contained(champion["source"], "terms", 2, sample_args=visited[0]).fn
+    kind = "feature map" if champion["source"] is not None else "raw-observation linear"
+    return {"task": champion["task"], "file": str(path), "kind": kind, "label": champion.get("label", ""),
+            "policy": linear_policy(champion, terms), "states": visited}
+
+
+# ----------------------------------------------------------------------------- PPO
+
+
+def ppo_missing() -> str | None:
+    """None if torch and stable-baselines3 import, else why not (one sentence)."""
+    try:
+        import stable_baselines3  # noqa: F401
+        import torch  # noqa: F401
+    except ImportError as e:
+        return (f"PPO skipped: torch / stable-baselines3 are not importable ({e}); "
+                "install the extra with: pip install -e '.[ppo]'")
+    return None
+
+
+def atari_frames(n: int, seed: int = FRAME_SEED) -> list[np.ndarray]:
+    """``n`` deterministic 4x84x84 uint8 frame stacks (the network's cost does not depend on the pixels)."""
+    rng = np.random.default_rng(seed)
+    return [rng.integers(0, 256, ATARI_FRAMES, dtype=np.uint8) for _ in range(n)]
+
+
+def ppo_rows(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS,
+             mujoco_states: Sequence[dict] | None = None) -> list[dict]:
+    """PPO CnnPolicy and MlpPolicy rows, or skipped rows saying why."""
+    why = ppo_missing()
+    if why:
+        return [skipped(CNN, "ppo", why), skipped(MLP, "ppo", why)]
+    import torch
+    from gymnasium import spaces
+    from stable_baselines3 import PPO
+    torch.set_num_threads(1)
+    note = "untrained weights; CPU, torch.set_num_threads(1)"
+    constant_lr = lambda _: 3e-4  # noqa: E731 (required by the constructor, unused for inference)
+    cnn = PPO.policy_aliases["CnnPolicy"](spaces.Box(0, 255, ATARI_FRAMES, np.uint8),
+                                          spaces.Discrete(ATARI_ACTIONS), constant_lr)
+    cnn.set_training_mode(False)
+    rows = [measure(CNN, lambda obs: cnn.predict(obs, deterministic=True), atari_frames(states), repeats,
+                    kind="ppo", note=note + "; deterministic random frames")]
+    if mujoco_states:
+        from c2c.envs.mujoco import to_vector
+        obs = [to_vector(s).astype(np.float32) for s in mujoco_states]
+        where = "the continuous champion's states"
+    else:
+        obs = list(np.random.default_rng(FRAME_SEED).standard_normal((states, 17)).astype(np.float32))
+        where = "17 standard-normal values (no stored continuous champion)"
+    mlp = PPO.policy_aliases["MlpPolicy"](spaces.Box(-np.inf, np.inf, obs[0].shape, np.float32),
+                                          spaces.Box(-1.0, 1.0, (6,), np.float32), constant_lr)
+    mlp.set_training_mode(False)
+    rows.append(measure(MLP, lambda o: mlp.predict(o, deterministic=True), obs, repeats, kind="ppo",
+                        note=f"{note}; {len(obs[0])} inputs: {where}"))
+    return rows
+
+
+# ----------------------------------------------------------------------------- the LLM call
+
+
+def llm_rows(cassettes: Path = CASSETTES) -> list[dict]:
+    """The recorded latency of API cassettes (if any), then the paper's figure, labelled as the paper's."""
+    from c2c.llm import CassetteStore
+    latencies = []
+    if cassettes.is_dir():
+        for c in CassetteStore(cassettes):
+            if c.provenance.get("source") == "anthropic" and c.provenance.get("latency_s") is not None:
+                latencies.append(float(c.provenance["latency_s"]))
+    rows = []
+    if latencies:
+        rows.append({"name": f"LLM call (recorded API cassettes, {len(latencies)} calls)", "kind": "llm",
+                     "source": "recorded", "states": len(latencies), "repeats": 1,
+                     **summarize([s * 1e9 for s in latencies]), "note": "provenance latency_s of each call"})
+    why = ("published, for comparison" if latencies else
+           "the paper's figure: no cassette here was recorded from the API (manual cassettes have no latency)")
+    rows.append({"name": "paper: LLM call (ReAct)", "kind": "llm", "source": "paper", "states": 0, "repeats": 0,
+                 "median_s": PAPER_LLM_S, "p5_s": None, "p95_s": None, "note": why})
+    return rows
+
+
+def paper_rows() -> list[dict]:
+    return [{"name": name, "kind": "paper", "source": "paper", "states": 0, "repeats": 0, "median_s": s,
+             "p5_s": None, "p95_s": None, "note": "published (reference-facts section 5)"} for name, s in PAPER]
+
+
+# ----------------------------------------------------------------------------- everything
+
+
+def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bool = True,
+        runs: Path = RUNS, continuous: Path = CONTINUOUS, cassettes: Path = CASSETTES,
+        log: Callable[[str], None] = lambda _: None) -> dict:
+    """Measure every row; return the JSON-able result (see :func:`table`)."""
+    rows, mujoco_states = [], None
+    for path in discrete_runs(runs):
+        log(f"playing the champion of {path} to collect its states")
+        ch = discrete_champion(path, states)
+        policy = load_policy(ch["source"], ch["states"][0])
+        rows.append(measure(f"{ch['game']} champion policy(state)", policy, ch["states"], repeats,
+                            note=f"{ch['run']}; object API included; episode score {ch['score']}, "
+                                 f"{ch['ticks']} ticks"))
+    for path in continuous_champions(continuous, runs):
+        log(f"playing the stored continuous champion {path}")
+        ch = continuous_champion(path, states)
+        rows.append(measure(f"{ch['task']} {ch['kind']} clip(W @ normalize(phi(o, t)))", ch["policy"],
+                            ch["states"], repeats, note=f"{ch['file']}; {ch['label']}"))
+        if mujoco_states is None and ch["task"] == "halfcheetah":
+            mujoco_states = [s for s, _ in ch["states"]]
+    if ppo:
+        log("timing the PPO policies")
+        rows += ppo_rows(states, repeats, mujoco_states)
+    rows += llm_rows(cassettes)
+    rows += paper_rows()
+    return {"format": FORMAT, "states": states, "repeats": repeats, "clock": "time.perf_counter_ns",
+            "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
+                        "platform": platform.platform()},
+            "rows": rows, "ratios": ratios(rows)}
+
+
+def ratios(rows: list[dict]) -> list[dict]:
+    """PPO median / controller median for every measured controller and PPO row."""
+    out = []
+    for ppo in rows:
+        if ppo["kind"] != "ppo" or ppo["source"] != "measured":
+            continue
+        for c in rows:
+            if c["kind"] == "controller" and c["source"] == "measured":
+                out.append({"ppo": ppo["name"], "controller": c["name"], "ratio": ppo["median_s"] / c["median_s"]})
+    return out
+
+
+def fmt_s(s: float | None) -> str:
+    if s is None:
+        return "-"
+    if s < 1e-3:
+        return f"{s * 1e6:.2f} us"
+    if s < 1:
+        return f"{s * 1e3:.2f} ms"
+    return f"{s:.2f} s"
+
+
+def table(result: dict) -> str:
+    rows = result["rows"]
+    width = max(len(r["name"]) for r in rows)
+    lines = [f"decision latency: {result['states']} states x {result['repeats']} repeats, median per state, "
+             "then median / p5 / p95 across states",
+             f"{'row':<{width}}  {'source':<8} {'median':>10} {'p5':>10} {'p95':>10}", "-" * (width + 44)]
+    for r in rows:
+        lines.append(f"{r['name']:<{width}}  {r['source']:<8} {fmt_s(r['median_s']):>10} {fmt_s(r['p5_s']):>10} "
+                     f"{fmt_s(r['p95_s']):>10}")
+    notes = [r for r in rows if r["source"] == "skipped"]
+    for r in notes[:1]:
+        lines.append(r["note"])
+    if result["ratios"]:
+        lines.append("ratios (PPO median / controller median):")
+        for q in result["ratios"]:
+            lines.append(f"  {q['ppo'].split(' (')[0]} / {q['controller']}: {q['ratio']:,.0f}x")
+    paper = dict(PAPER)
+    lines.append(f"paper: PPO / controller = {paper['paper: PPO policy'] / paper['paper: c2c controller (Apple M4 Max)']:.1f}x "
+                 "(76.5 us / 11.4 us)")
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- command
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--states", type=int, default=DEFAULT_STATES,
+                        help=f"states per champion, from one episode it plays (default {DEFAULT_STATES})")
+    parser.add_argument("--repeats", type=int, default=DEFAULT_REPEATS,
+                        help=f"timings per state; the median is kept (default {DEFAULT_REPEATS})")
+    parser.add_argument("--no-ppo", action="store_true", help="leave out the PPO rows")
+    parser.add_argument("--json", default=None, metavar="FILE", help="also write the full result as JSON")
+
+
+def run_cli(args) -> int:
+    if args.states < 1 or args.repeats < 1:
+        print("c2c latency: --states and --repeats must be at least 1", file=sys.stderr)
+        return 2
+    result = run(args.states, args.repeats, ppo=not args.no_ppo, log=lambda m: print(m, file=sys.stderr))
+    print(table(result))
+    if args.json:
+        from c2c.llm.store import atomic_write_text
+        atomic_write_text(Path(args.json), json.dumps(result, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":      # python -m c2c.latency ..., the same as `c2c latency ...`
+    import argparse
+    _parser = argparse.ArgumentParser(prog="c2c latency", description=__doc__.splitlines()[0])
+    add_arguments(_parser)
+    sys.exit(run_cli(_parser.parse_args()))

@@ -1,0 +1,289 @@
+"""Every recorded c2c result beside the paper's published figures.
+
+Read at run time from the fixtures (nothing here is a pasted c2c number):
+
+- each recorded discrete run (``fixtures/runs/*/run.json``): the champion's score
+  and length, the calls, tokens and env steps spent before it was found, and the
+  run's totals; tokens are flagged when estimated (manual cassettes);
+- the Flappy Bird transfer study (``fixtures/transfer/flappy.json``);
+- each stored continuous champion: its test median return, displacement, speed
+  and the env steps its fit used.
+
+The paper's figures (reference-facts sections 1, 3, 4) are constants below and
+are always labelled ``paper``. ``reevaluate=True`` plays every champion again
+from its stored program (discrete: one sandboxed episode with the run's own
+protocol; continuous: its test seeds) and shows the fresh figure next to the
+recorded one.
+
+    c2c results [--reevaluate] [--json FILE]
+"""
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RUNS = ROOT / "fixtures" / "runs"
+CONTINUOUS = ROOT / "fixtures" / "continuous"
+TRANSFER = ROOT / "fixtures" / "transfer" / "flappy.json"
+FORMAT = "c2c-results-1"
+
+# --- the paper's figures (reference-facts sections 1, 3 and 4) -------------------------------
+ATARI_COLUMNS = ("paper c2c", "PPO@100k", "PPO@20M", "ReAct", "WorldCoder", "random")
+PAPER_ATARI = {            # median best score of 3 runs
+    "pong": (18, -21, 21, -17, -19, -21),
+    "spaceinvaders": (490, 105, 115, 105, 310, 42),
+    "asterix": (3100, 150, 1200, 750, 600, 175),
+    "breakout": (19, 1, 21, 3, 2, 1),
+    "fishingderby": (31, -99, -95, 15, -60, -96),
+    "freeway": (22, 21, 24, 19, 0, 0),
+}
+PAPER_EFFORT = {           # how the paper's champion was found
+    "pong": {"score": 18, "calls": 7, "tokens": 27_000, "env_steps_before": 25_312,
+             "text": "champion after 7 calls, 27k tokens, 25,312 env steps"},
+    "flappy": {"score": 311, "calls": 20, "tokens": 96_000, "env_steps_before": 21_419,
+               "text": "survives the 20,000-tick cap (score 311) after 21,419 env steps, 20 calls, 96k tokens; "
+                       "ReAct scores 5, WorldCoder 1; PPO needs ~2 M steps"},
+}
+PAPER_SIX_GAMES = "six Atari games: 120 calls, 487k tokens"
+PAPER_TRANSFER = {
+    "heavy": "survives unchanged (all 3 champions)", "drag": "survives unchanged (all 3 champions)",
+    "shift": "survives unchanged (all 3 champions)", "narrow": "survives unchanged (all 3 champions)",
+    "inverted": "22 -> 27 ticks, never recovered",
+}
+PAPER_TRANSFER_SUMMARY = ("paper: where a champion fails, refitting restored full survival in 3 of 5 cells and "
+                          "improved the other 2; inverted is never recovered (22 -> 27 ticks)")
+PAPER_MUJOCO = {           # median return
+    "hopper": 1155.40, "halfcheetah": 3958.95, "walker2d": 1388.54, "swimmer": 320.53, "humanoid": 472.92,
+    "ant": 1003.93, "humanoidstandup": 127370.0, "invertedpendulum": 1000.00,
+    "inverteddoublependulum": 9358.85, "reacher": -9.24,
+}
+PAPER_MUJOCO_STEPS = {"halfcheetah": 1_450_000, "hopper": 1_150_000, "walker2d": 930_000, "ant": 1_380_000}
+PAPER_HALFCHEETAH = "212.55 m, 4.25 m/s"
+
+
+# ----------------------------------------------------------------------------- discrete runs
+
+
+def discrete_row(path: str | Path, reevaluate: bool = False) -> dict:
+    """The figures of one recorded discrete run (and a fresh replay of its champion if asked)."""
+    from c2c.runs import RunRecord
+    rec = RunRecord.load(path)
+    game, ch, t = rec["protocol"]["game"], rec["champion"], rec.totals
+    row = {"game": game, "run": str(rec.path), "status": rec["status"], "episodes": len(rec.episodes),
+           "total_calls": t["calls"], "total_tokens": t["input_tokens"] + t["output_tokens"],
+           "total_env_steps": t["env_steps"], "tokens_estimated": bool(t["tokens_estimated"]),
+           "champion": None, "fresh": None, "paper": PAPER_EFFORT.get(game), "paper_atari": PAPER_ATARI.get(game)}
+    if ch:
+        before = rec["exchanges"][:ch["calls"]]
+        row["champion"] = {"episode": ch["episode"] + 1, "score": ch["score"], "ticks": ch["ticks"],
+                           "fallbacks": ch["fallbacks"], "calls": ch["calls"],
+                           "tokens": sum(e["input_tokens"] + e["output_tokens"] for e in before),
+                           "tokens_estimated": any(e["usage_estimated"] for e in before),
+                           "env_steps_before": ch["env_steps_before"]}
+        if reevaluate:
+            row["fresh"] = replay_champion(rec)
+    return row
+
+
+def replay_champion(rec) -> dict:
+    """One episode of the run's champion, played again in the sandbox with the run's protocol."""
+    from c2c import sandbox
+    from c2c.discrete import episode_cap
+    from c2c.envs import make
+    from c2c.rollout import play_contained
+    p = rec["protocol"]
+    source = rec.programs[rec["champion"]["program"]]["source"]
+    env = make(p["game"], **p["env_options"])
+    limits = sandbox.Limits(time_s=30.0 + 0.005 * (episode_cap(env) or 20000))
+    ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits)
+    return {"score": ep["score"], "ticks": ep["ticks"], "fallbacks": ep["fallbacks"],
+            "stopped": (ep["stopped"] or {}).get("message")}
+
+
+def discrete_paths(root: Path = RUNS) -> list[Path]:
+    from c2c.runs import RunRecord, RunRecordError
+    out = []
+    for path in sorted(root.glob("*/run.json")):
+        try:
+            if RunRecord.load(path)["kind"] == "discrete":
+                out.append(path)
+        except RunRecordError:
+            continue
+    return out
+
+
+# ----------------------------------------------------------------------------- transfer
+
+
+def transfer_rows(path: Path = TRANSFER, flappy_run: Path | None = RUNS / "flappy") -> dict | None:
+    """The transfer study as one row per variant, every refit method side by side."""
+    if not path.is_file():
+        return None
+    data = json.loads(path.read_text(encoding="utf-8"))
+    methods = list(data["studies"])
+    variants = [r["variant"] for r in data["studies"][methods[0]]["rows"]]
+    rows = []
+    for v in variants:
+        row = {"variant": v, "paper": PAPER_TRANSFER.get(v)}
+        for m in methods:
+            r = next(r for r in data["studies"][m]["rows"] if r["variant"] == v)
+            row["zero_shot"] = r["zero_shot"]
+            row[m] = {"refit": r["refit"], "env_steps": r["env_steps"]}
+        rows.append(row)
+    same = None
+    if flappy_run is not None and (Path(flappy_run) / "run.json").is_file():
+        from c2c.runs import RunRecord
+        rec = RunRecord.load(flappy_run)
+        if rec["champion"]:
+            same = rec.programs[rec["champion"]["program"]]["source"] == data["program"]["source"]
+    return {"file": str(path), "command": data.get("command"), "cap": data["studies"][methods[0]]["cap"],
+            "methods": methods, "rows": rows, "program_is_current_champion": same}
+
+
+# ----------------------------------------------------------------------------- continuous
+
+
+def continuous_row(path: str | Path, reevaluate: bool = False) -> dict:
+    from c2c.continuous import load_champion
+    ch = load_champion(path)
+    test = ch.get("test") or {}
+    row = {"task": ch["task"], "file": str(path), "features": ch["features"], "label": ch.get("label", ""),
+           "test_median": test.get("median_return"), "test_seeds": len(test.get("seeds", [])),
+           "displacement": test.get("median_displacement"), "velocity": test.get("median_velocity"),
+           "fit_env_steps": ch.get("fit_env_steps"), "run_env_steps": ch.get("run_env_steps"),
+           "fresh": None}
+    if ch["features"] == "feature_map":      # the paper's figures are for its LLM feature maps
+        row.update(paper=PAPER_MUJOCO.get(ch["task"]), paper_env_steps=PAPER_MUJOCO_STEPS.get(ch["task"]))
+    else:
+        row.update(paper=None, paper_env_steps=None)
+    if reevaluate and test.get("seeds"):
+        from c2c.continuous import evaluate_champion
+        fresh = evaluate_champion(ch, test["seeds"])
+        row["fresh"] = {"test_median": fresh["median_return"], "displacement": fresh.get("median_displacement")}
+    return row
+
+
+# ----------------------------------------------------------------------------- everything
+
+
+def collect(reevaluate: bool = False, *, runs: Path = RUNS, continuous: Path = CONTINUOUS,
+            transfer: Path = TRANSFER) -> dict:
+    from c2c.latency import continuous_champions
+    return {"format": FORMAT, "reevaluated": reevaluate,
+            "discrete": [discrete_row(p, reevaluate) for p in discrete_paths(runs)],
+            "transfer": transfer_rows(transfer, runs / "flappy"),
+            "continuous": [continuous_row(p, reevaluate) for p in continuous_champions(continuous, runs)]}
+
+
+def _n(x, fmt: str = ",") -> str:
+    return "-" if x is None else format(x, fmt)
+
+
+def discrete_table(result: dict) -> str:
+    fresh = result["reevaluated"]
+    lines = ["Discrete runs: the champion and what it cost (c2c = recorded here; paper = published)",
+             f"{'game':<8} {'':<6} {'score':>6} {'ticks':>7} {'calls':>5} {'tokens':>9} {'env steps':>11}"
+             + (f" {'fresh score':>11} {'fresh ticks':>11}" if fresh else "") + "  run"]
+    for r in result["discrete"]:
+        c = r["champion"]
+        est = "*" if c and c["tokens_estimated"] else ""
+        if c:
+            line = (f"{r['game']:<8} {'c2c':<6} {c['score']:>6} {c['ticks']:>7} {c['calls']:>5} "
+                    f"{_n(c['tokens']) + est:>9} {_n(c['env_steps_before']):>11}")
+        else:
+            line = f"{r['game']:<8} {'c2c':<6} {'-':>6} {'-':>7} {'-':>5} {'-':>9} {'-':>11}"
+        if fresh:
+            f = r["fresh"] or {}
+            line += f" {_n(f.get('score'), ''):>11} {_n(f.get('ticks'), ''):>11}"
+        line += (f"  {r['status']}: {r['episodes']} episodes, {r['total_calls']} calls, "
+                 f"{r['total_tokens']:,}{'*' if r['tokens_estimated'] else ''} tokens, "
+                 f"{r['total_env_steps']:,} env steps in all")
+        lines.append(line)
+        p = r["paper"]
+        if p:
+            lines.append(f"{'':<8} {'paper':<6} {p['score']:>6} {'':>7} {p['calls']:>5} {p['tokens']:>9,} "
+                         f"{p['env_steps_before']:>11,}  {p['text']}")
+    lines.append("score, ticks: the champion's episode; calls, tokens, env steps: spent up to and including the "
+                 "champion's call, env steps before its episode")
+    if any(r["tokens_estimated"] for r in result["discrete"]):
+        lines.append("* estimated token counts (manual cassettes, not API usage)")
+    lines.append(f"paper: {PAPER_SIX_GAMES}")
+    return "\n".join(lines)
+
+
+def atari_table(result: dict) -> str:
+    ours = {r["game"]: r["champion"]["score"] for r in result["discrete"] if r["champion"]}
+    head = f"{'game':<14} {'c2c here':>8} " + " ".join(f"{c:>10}" for c in ATARI_COLUMNS)
+    lines = ["Atari scores: c2c here (recorded champion) beside the paper's table (all other columns are the paper's)",
+             head]
+    for game, values in PAPER_ATARI.items():
+        lines.append(f"{game:<14} {_n(ours.get(game), ''):>8} " + " ".join(f"{v:>10,}" for v in values))
+    return "\n".join(lines)
+
+
+def transfer_table(result: dict) -> str:
+    t = result["transfer"]
+    if t is None:
+        return "Flappy transfer: no stored study (fixtures/transfer/flappy.json is absent)"
+    head = f"{'variant':<9} {'zero-shot':>9} " + " ".join(f"{m + ' refit':>16} {'env steps':>10}" for m in t["methods"])
+    lines = [f"Flappy Bird transfer (ticks survived, cap {t['cap']:,}; refit only where zero-shot fails)", head + "  paper"]
+    for r in t["rows"]:
+        cells = " ".join(f"{_n(r[m]['refit'], ''):>16} {_n(r[m]['env_steps']):>10}" for m in t["methods"])
+        lines.append(f"{r['variant']:<9} {r['zero_shot']:>9} {cells}  {r['paper'] or '-'}")
+    lines.append(PAPER_TRANSFER_SUMMARY)
+    if t["program_is_current_champion"] is False:
+        lines.append("note: the study's program differs from the current champion of the Flappy run "
+                     "(re-run `c2c transfer` to update it)")
+    return "\n".join(lines)
+
+
+def continuous_table(result: dict) -> str:
+    rows = result["continuous"]
+    if not rows:
+        return "Continuous control: no stored champion"
+    fresh = result["reevaluated"]
+    lines = ["Continuous control: stored champions (test median return) beside the paper's",
+             f"{'task':<12} {'features':<16} {'return':>9} {'fit env steps':>13} {'paper':>9} {'paper steps':>11}"
+             + (f" {'fresh':>9}" if fresh else "") + "  label"]
+    for r in rows:
+        line = (f"{r['task']:<12} {r['features']:<16} {_n(r['test_median'], ',.2f'):>9} {_n(r['fit_env_steps']):>13} "
+                f"{_n(r['paper'], ',.2f'):>9} {_n(r['paper_env_steps']):>11}")
+        if fresh:
+            line += f" {_n((r['fresh'] or {}).get('test_median'), ',.2f'):>9}"
+        lines.append(line + f"  {r['label']}")
+    if any(r["task"] == "halfcheetah" for r in rows):
+        lines.append(f"paper HalfCheetah: {PAPER_MUJOCO['halfcheetah']:,.2f} ({PAPER_HALFCHEETAH})")
+    return "\n".join(lines)
+
+
+def table(result: dict) -> str:
+    return "\n\n".join([discrete_table(result), atari_table(result), transfer_table(result),
+                        continuous_table(result)])
+
+
+# ----------------------------------------------------------------------------- command
+
+
+def add_arguments(parser) -> None:
+    parser.add_argument("--reevaluate", action="store_true",
+                        help="play every champion again from its stored program and show the fresh figure")
+    parser.add_argument("--json", default=None, metavar="FILE", help="also write the full result as JSON")
+
+
+def run_cli(args) -> int:
+    result = collect(reevaluate=args.reevaluate)
+    print(table(result))
+    if args.json:
+        from c2c.llm.store import atomic_write_text
+        atomic_write_text(Path(args.json), json.dumps(result, indent=1) + "\n")
+        print(f"wrote {args.json}")
+    return 0
+
+
+if __name__ == "__main__":      # python -m c2c.results ..., the same as `c2c results ...`
+    import argparse
+    _parser = argparse.ArgumentParser(prog="c2c results", description=__doc__.splitlines()[0])
+    add_arguments(_parser)
+    sys.exit(run_cli(_parser.parse_args()))

@@ -1,0 +1,168 @@
+"""The decision-latency protocol: states, repeats, median/p5/p95, the PPO skip path, the LLM row."""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+from c2c import latency
+from c2c.envs import make
+from c2c.llm import CassetteStore, Request, Response
+from c2c.runs import RunRecord
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+
+# A Flappy policy that holds the bird around mid-screen: it lives until the first pipe (a short episode).
+HOVER = '''\
+def policy(state):
+    bird = objects(state).get("bird")
+    return "flap" if bird is not None and bird.y > 300 else "noop"
+'''
+
+
+class FakeClock:
+    """A nanosecond clock that only moves when a stub policy says so."""
+
+    def __init__(self):
+        self.now = 0
+
+    def __call__(self) -> int:
+        return self.now
+
+
+def test_each_state_is_timed_repeats_times_and_the_median_is_kept():
+    clock, calls = FakeClock(), []
+
+    def stub(state):                # costs exactly `state` ns, except a 1000x outlier on its 3rd call
+        calls.append(state)
+        clock.now += state * (1000 if calls.count(state) == 3 else 1)
+
+    per_state = latency.time_per_state(stub, [10, 20, 30], repeats=5, clock=clock)
+    assert per_state == [10, 20, 30]                    # the median ignores the outlier
+    assert calls == [10] * 5 + [20] * 5 + [30] * 5       # every state, `repeats` times, in order
+
+
+def test_summary_is_median_and_interpolated_percentiles_in_seconds():
+    s = latency.summarize(list(range(1, 101)))          # 1..100 ns
+    assert s["median_s"] == pytest.approx(50.5e-9)
+    assert s["p5_s"] == pytest.approx(5.95e-9)           # index 0.05 * 99 = 4.95 -> 5 + 0.95
+    assert s["p95_s"] == pytest.approx(95.05e-9)
+    with pytest.raises(ValueError):
+        latency.summarize([])
+
+
+def test_measure_row_counts_states_and_repeats():
+    clock = FakeClock()
+
+    def stub(state):
+        clock.now += 1000
+
+    row = latency.measure("stub", stub, list(range(7)), repeats=3, clock=clock)
+    assert (row["states"], row["repeats"], row["source"]) == (7, 3, "measured")
+    assert row["median_s"] == row["p5_s"] == row["p95_s"] == pytest.approx(1e-6)
+    with pytest.raises(ValueError):
+        latency.time_per_state(stub, [1], repeats=0, clock=clock)
+
+
+def test_evenly_spreads_and_keeps_short_lists():
+    assert latency.evenly(list(range(10)), 5) == [0, 2, 4, 6, 8]
+    assert latency.evenly([1, 2], 5) == [1, 2]
+
+
+def tiny_run(tmp_path: Path, source: str = HOVER) -> Path:
+    rec = RunRecord.create(tmp_path / "hover" / "run.json", kind="discrete",
+                           protocol={"game": "flappy", "env_options": {}, "seed": 42, "fallback": "noop"})
+    index = rec.add_program(source, exchange=None)
+    rec.set_champion({"episode": 0, "program": index, "score": 0, "ticks": 0, "fallbacks": 0, "calls": 1,
+                      "env_steps_before": 0})
+    return rec.path
+
+
+def test_champion_states_are_its_own_and_deterministic(tmp_path):
+    run = tiny_run(tmp_path)
+    first = latency.discrete_champion(run, states=40)
+    again = latency.discrete_champion(run, states=40)
+    assert first["ticks"] > 40 and len(first["states"]) == 40
+    assert first["states"] == again["states"]             # the same episode, the same states
+    reset, _ = make("flappy").reset(seed=42)
+    assert first["states"][0] == reset                   # the episode starts at the run's reset state
+    pipe_x = [s["pipe"][0][0] for s in first["states"]]
+    assert len(set(pipe_x)) > 20                         # spread over the episode, not one moment
+    policy = latency.load_policy(first["source"], first["states"][0])
+    assert policy(first["states"][0]) in ("flap", "noop")
+
+
+def test_run_measures_each_discrete_champion_and_labels_the_paper(tmp_path):
+    run = tiny_run(tmp_path)
+    empty = tmp_path / "none"
+    empty.mkdir()
+    result = latency.run(states=10, repeats=2, ppo=False, runs=run.parents[1], continuous=empty, cassettes=empty)
+    measured = [r for r in result["rows"] if r["source"] == "measured"]
+    assert [r["name"] for r in measured] == ["flappy champion policy(state)"]
+    assert measured[0]["states"] == 10 and measured[0]["repeats"] == 2
+    assert measured[0]["median_s"] > 0 and measured[0]["p5_s"] <= measured[0]["median_s"] <= measured[0]["p95_s"]
+    paper = [r for r in result["rows"] if r["source"] == "paper"]
+    assert all(r["name"].startswith("paper: ") for r in paper)
+    assert result["ratios"] == []                        # no PPO row, no ratio
+    json.dumps(result)                                    # JSON-able as written by --json
+    assert "flappy champion" in latency.table(result)
+
+
+def test_ppo_skips_cleanly_without_torch(monkeypatch):
+    monkeypatch.setitem(sys.modules, "torch", None)       # `import torch` now raises ImportError
+    monkeypatch.setitem(sys.modules, "stable_baselines3", None)
+    why = latency.ppo_missing()
+    assert why and "PPO skipped" in why and ".[ppo]" in why
+    rows = latency.ppo_rows(states=5, repeats=1)
+    assert [r["source"] for r in rows] == ["skipped", "skipped"]
+    assert all(r["median_s"] is None and r["note"] == why for r in rows)
+    controller = {"name": "c", "kind": "controller", "source": "measured", "median_s": 1e-6, "p5_s": 1e-6,
+                  "p95_s": 1e-6}
+    assert latency.ratios([controller, *rows]) == []
+    text = latency.table({"states": 5, "repeats": 1, "rows": [controller, *rows], "ratios": []})
+    assert "PPO skipped" in text
+
+
+@pytest.mark.skipif(latency.ppo_missing() is not None, reason="the ppo extra is not installed")
+def test_ppo_rows_time_both_networks_and_give_ratios():
+    rows = latency.ppo_rows(states=3, repeats=1)
+    assert [(r["source"], r["states"]) for r in rows] == [("measured", 3), ("measured", 3)]
+    controller = {"name": "c", "kind": "controller", "source": "measured", "median_s": 1e-9}
+    ratios = latency.ratios([controller, *rows])
+    assert [q["ppo"] for q in ratios] == [latency.CNN, latency.MLP]
+    assert ratios[0]["ratio"] == pytest.approx(rows[0]["median_s"] / 1e-9)
+
+
+def test_llm_row_uses_api_cassettes_only_and_otherwise_the_paper(tmp_path):
+    assert [(r["source"], r["median_s"]) for r in latency.llm_rows(tmp_path)] == [("paper", latency.PAPER_LLM_S)]
+    store = CassetteStore(tmp_path)
+    for i, (source, seconds) in enumerate((("anthropic", 2.0), ("anthropic", 4.0), ("manual", None))):
+        store.save(Request.user(f"prompt {i}", model="m", max_tokens=10), Response("ok", "end_turn"),
+                   source=source, latency_s=seconds, usage_estimated=source == "manual")
+    rows = latency.llm_rows(tmp_path)
+    assert [r["source"] for r in rows] == ["recorded", "paper"]
+    assert rows[0]["states"] == 2 and rows[0]["median_s"] == pytest.approx(3.0)
+
+
+CHAMPION = FIXTURES / "continuous" / "halfcheetah_example_champion.json"
+
+
+@pytest.mark.skipif(not CHAMPION.is_file(), reason="no stored continuous champion")
+def test_continuous_champion_is_timed_on_its_own_states():
+    ch = latency.continuous_champion(CHAMPION, states=4)
+    assert len(ch["states"]) == 4 and ch["kind"] == "feature map"
+    assert [t for _, t in ch["states"]] == [0, 250, 500, 750]   # evenly over the 1,000-step episode
+    action = ch["policy"](ch["states"][1])
+    assert action.shape == (6,) and (abs(action) <= 1).all()
+
+
+def test_command_line_options():
+    parser = argparse.ArgumentParser()
+    latency.add_arguments(parser)
+    args = parser.parse_args([])
+    assert (args.states, args.repeats, args.json) == (latency.DEFAULT_STATES, latency.DEFAULT_REPEATS, None)
+    args = parser.parse_args(["--states", "0"])
+    assert latency.run_cli(args) == 2

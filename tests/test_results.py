@@ -1,0 +1,103 @@
+"""The results table reads the recorded fixtures (never pasted numbers) and labels the paper's figures."""
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import pytest
+
+from c2c import results
+from c2c.runs import RunRecord
+
+FIXTURES = Path(__file__).resolve().parents[1] / "fixtures"
+RUN_NAMES = [p.parent.name for p in results.discrete_paths(FIXTURES / "runs")]
+
+
+@pytest.fixture(scope="module")
+def collected():
+    return results.collect()
+
+
+@pytest.mark.parametrize("name", RUN_NAMES)
+def test_discrete_rows_are_read_from_the_run_records(collected, name):
+    rec = RunRecord.load(FIXTURES / "runs" / name)
+    row = next(r for r in collected["discrete"] if r["run"] == str(rec.path))
+    assert row["game"] == rec["protocol"]["game"]
+    assert row["total_calls"] == rec.totals["calls"] == len(rec["exchanges"])
+    assert row["total_tokens"] == sum(e["input_tokens"] + e["output_tokens"] for e in rec["exchanges"])
+    ch = rec["champion"]
+    if ch:
+        c = row["champion"]
+        assert (c["score"], c["ticks"], c["calls"], c["env_steps_before"]) == (
+            ch["score"], ch["ticks"], ch["calls"], ch["env_steps_before"])
+        assert c["tokens"] <= row["total_tokens"]
+        assert c["tokens_estimated"] == any(e["usage_estimated"] for e in rec["exchanges"][:ch["calls"]])
+    assert row["fresh"] is None                          # not re-evaluated unless asked
+
+
+def test_tables_label_the_paper_and_flag_estimated_tokens(collected):
+    text = results.table(collected)
+    for row in collected["discrete"]:
+        assert row["game"] in text
+        if row["paper"]:
+            assert row["paper"]["text"] in text
+    if any(r["tokens_estimated"] for r in collected["discrete"]):
+        assert "* estimated token counts" in text
+    assert "all other columns are the paper's" in text
+    json.dumps(collected)
+
+
+@pytest.mark.skipif(not results.TRANSFER.is_file(), reason="no stored transfer study")
+def test_transfer_table_reads_the_study(collected):
+    study = json.loads(results.TRANSFER.read_text(encoding="utf-8"))
+    t = collected["transfer"]
+    assert t["methods"] == list(study["studies"])
+    for method, s in study["studies"].items():
+        for r in s["rows"]:
+            mine = next(x for x in t["rows"] if x["variant"] == r["variant"])
+            assert mine["zero_shot"] == r["zero_shot"]
+            assert mine[method] == {"refit": r["refit"], "env_steps": r["env_steps"]}
+    inverted = next(x for x in t["rows"] if x["variant"] == "inverted")
+    assert inverted["paper"] == results.PAPER_TRANSFER["inverted"]
+    assert "paper: " in results.transfer_table(collected)
+
+
+def test_continuous_rows_read_the_stored_champions(collected):
+    for row in collected["continuous"]:
+        stored = json.loads(Path(row["file"]).read_text(encoding="utf-8"))
+        assert row["test_median"] == stored["test"]["median_return"]
+        assert row["fit_env_steps"] == stored["fit_env_steps"]
+        # the paper's figure sits beside feature maps only, never beside the raw-observation baseline
+        assert (row["paper"] is None) == (stored["features"] != "feature_map")
+
+
+HOVER = '''\
+def policy(state):
+    bird = objects(state).get("bird")
+    return "flap" if bird is not None and bird.y > 300 else "noop"
+'''
+
+
+def test_reevaluate_plays_the_champion_again(tmp_path):
+    rec = RunRecord.create(tmp_path / "hover" / "run.json", kind="discrete",
+                           protocol={"game": "flappy", "env_options": {}, "seed": 42, "fallback": "noop"})
+    index = rec.add_program(HOVER, exchange=None)
+    rec.set_champion({"episode": 0, "program": index, "score": 0, "ticks": 0, "fallbacks": 0, "calls": 0,
+                      "env_steps_before": 0})
+    fresh = results.replay_champion(rec)
+    assert fresh["ticks"] > 50 and fresh["stopped"] is None
+    row = results.discrete_row(rec.path, reevaluate=True)
+    assert row["fresh"] == fresh                          # deterministic: the same episode again
+    text = results.discrete_table({"reevaluated": True, "discrete": [row]})
+    assert "fresh score" in text and f" {fresh['ticks']} " in text
+
+
+def test_command_writes_json(tmp_path, capsys):
+    parser = argparse.ArgumentParser()
+    results.add_arguments(parser)
+    out = tmp_path / "results.json"
+    assert results.run_cli(parser.parse_args(["--json", str(out)])) == 0
+    data = json.loads(out.read_text(encoding="utf-8"))
+    assert data["format"] == results.FORMAT and data["reevaluated"] is False
+    assert "Atari scores" in capsys.readouterr().out
