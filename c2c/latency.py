@@ -150,15 +150,23 @@ def load_policy(source: str, sample_state: dict) -> Callable[[dict], Any]:
 
 
 def continuous_champions(root: Path = CONTINUOUS, runs: Path = RUNS) -> list[Path]:
-    """Stored continuous champions: fixtures/continuous/*.json and runs' champion/baseline files."""
+    """Stored continuous champions: the recorded runs' champion/baseline files first, then
+    fixtures/continuous/*.json for any (task, features) no recorded run covers."""
     from c2c.continuous import CHAMPION_FORMAT
-    found = []
-    for path in sorted(root.glob("*.json")) + sorted(runs.glob("*/champion.json")) + sorted(runs.glob("*/baseline.json")):
+    found, covered = [], set()
+    candidates = sorted(runs.glob("*/champion.json")) + sorted(runs.glob("*/baseline.json")) + sorted(root.glob("*.json"))
+    for path in candidates:
         try:
-            if json.loads(path.read_text(encoding="utf-8")).get("format") == CHAMPION_FORMAT:
-                found.append(path)
+            data = json.loads(path.read_text(encoding="utf-8"))
         except (OSError, ValueError):
             continue
+        if data.get("format") != CHAMPION_FORMAT:
+            continue
+        what = (data.get("task"), data.get("features"))
+        if what in covered:
+            continue
+        covered.add(what)
+        found.append(path)
     return found
 
 
