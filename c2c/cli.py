@@ -314,24 +314,22 @@ def build_parser() -> argparse.ArgumentParser:
     dm.add_argument("--quiet", action="store_true")
     dm.set_defaults(func=cmd_demo)
 
-    from c2c import transfer
-    tr = command("transfer", "Flappy Bird dynamics transfer: zero-shot, then refit the constants where it fails")
-    transfer.add_arguments(tr)
-    tr.set_defaults(func=transfer.run_cli)
-
-    from c2c import continuous, latency, results
-    ft = command("fit", "synthesize feature maps and fit them with ARS on a MuJoCo task")
-    continuous.add_fit_arguments(ft)
-    ft.set_defaults(func=continuous.run_fit_cli)
-    ef = command("eval-fit", "evaluate a stored continuous champion on seeds")
-    continuous.add_eval_arguments(ef)
-    ef.set_defaults(func=continuous.run_eval_cli)
-    la = command("latency", "decision latency of the recorded champions, beside PPO and the paper's figures")
-    latency.add_arguments(la)
-    la.set_defaults(func=latency.run_cli)
-    rs = command("results", "every recorded run and champion beside the paper's tables")
-    results.add_arguments(rs)
-    rs.set_defaults(func=results.run_cli)
+    from c2c import continuous, latency, results, transfer
+    for name, text, add_arguments, run in [
+        ("transfer", "Flappy Bird dynamics transfer: zero-shot, then refit the constants where it fails",
+         transfer.add_arguments, transfer.run_cli),
+        ("fit", "synthesize feature maps and fit them with ARS on a MuJoCo task",
+         continuous.add_fit_arguments, continuous.run_fit_cli),
+        ("eval-fit", "evaluate a stored continuous champion on seeds",
+         continuous.add_eval_arguments, continuous.run_eval_cli),
+        ("latency", "decision latency of the recorded champions, beside PPO and the paper's figures",
+         latency.add_arguments, latency.run_cli),
+        ("results", "every recorded run and champion beside the paper's tables",
+         results.add_arguments, results.run_cli),
+    ]:
+        sp = command(name, text)
+        add_arguments(sp)
+        sp.set_defaults(func=run)
 
     # argparse wraps long subcommand names onto two lines; list them one per line ourselves.
     width = max(len(name) for name in sub.choices) + 2

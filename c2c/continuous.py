@@ -602,8 +602,8 @@ class PendingMaps(PendingAnswer):
 
 
 def _write_json(path: Path, data: dict) -> None:
-    from c2c.llm.store import atomic_write_text
-    atomic_write_text(path, json.dumps(data, indent=1, allow_nan=False) + "\n")
+    from c2c.llm.store import atomic_write_json
+    atomic_write_json(path, data, allow_nan=False)
 
 
 # ----------------------------------------------------------------------------- commands

@@ -407,14 +407,7 @@ def run_cli(args) -> int:
     result = run(args.states, args.repeats, ppo=not args.no_ppo, log=lambda m: print(m, file=sys.stderr))
     print(table(result))
     if args.json:
-        from c2c.llm.store import atomic_write_text
-        atomic_write_text(Path(args.json), json.dumps(result, indent=1) + "\n")
+        from c2c.llm.store import atomic_write_json
+        atomic_write_json(args.json, result)
         print(f"wrote {args.json}")
     return 0
-
-
-if __name__ == "__main__":      # python -m c2c.latency ..., the same as `c2c latency ...`
-    import argparse
-    _parser = argparse.ArgumentParser(prog="c2c latency", description=__doc__.splitlines()[0])
-    add_arguments(_parser)
-    sys.exit(run_cli(_parser.parse_args()))

@@ -20,7 +20,6 @@ recorded one.
 from __future__ import annotations
 
 import json
-import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -276,14 +275,7 @@ def run_cli(args) -> int:
     result = collect(reevaluate=args.reevaluate)
     print(table(result))
     if args.json:
-        from c2c.llm.store import atomic_write_text
-        atomic_write_text(Path(args.json), json.dumps(result, indent=1) + "\n")
+        from c2c.llm.store import atomic_write_json
+        atomic_write_json(args.json, result)
         print(f"wrote {args.json}")
     return 0
-
-
-if __name__ == "__main__":      # python -m c2c.results ..., the same as `c2c results ...`
-    import argparse
-    _parser = argparse.ArgumentParser(prog="c2c results", description=__doc__.splitlines()[0])
-    add_arguments(_parser)
-    sys.exit(run_cli(_parser.parse_args()))

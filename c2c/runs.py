@@ -16,7 +16,7 @@ import platform
 from pathlib import Path
 from typing import Any
 
-from c2c.llm.store import Cassette, atomic_write_text
+from c2c.llm.store import Cassette, atomic_write_json
 from c2c.memo import package_versions
 
 FORMAT = "c2c-run-1"
@@ -66,7 +66,7 @@ class RunRecord:
         return cls(path, data)
 
     def save(self) -> None:
-        atomic_write_text(self.path, json.dumps(self.data, indent=1, ensure_ascii=False, allow_nan=False) + "\n")
+        atomic_write_json(self.path, self.data, ensure_ascii=False, allow_nan=False)
 
     # -- filling ------------------------------------------------------------------
     def add_exchange(self, cassette: Cassette, purpose: str) -> int:

@@ -11,7 +11,6 @@ constants it moved.
 """
 from __future__ import annotations
 
-import json
 import shlex
 import sys
 from pathlib import Path
@@ -149,14 +148,7 @@ def run_cli(args) -> int:
     finally:
         executor.close()
     if args.out:
-        from c2c.llm.store import atomic_write_text
-        atomic_write_text(Path(args.out), json.dumps(out, indent=1, ensure_ascii=False) + "\n")
+        from c2c.llm.store import atomic_write_json
+        atomic_write_json(args.out, out, ensure_ascii=False)
         print(f"wrote {args.out}")
     return 0
-
-
-if __name__ == "__main__":      # python -m c2c.transfer ..., the same as `c2c transfer ...`
-    import argparse
-    _parser = argparse.ArgumentParser(prog="c2c transfer", description=__doc__.splitlines()[0])
-    add_arguments(_parser)
-    sys.exit(run_cli(_parser.parse_args()))

@@ -16,7 +16,7 @@ import re
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Any, Iterator
 
 from c2c.llm.types import Request, Response, canonical_json, request_key
 
@@ -59,6 +59,11 @@ class Cassette:
     def to_dict(self) -> dict:
         return {"format": FORMAT, "key": self.key, "request": self.request.to_dict(),
                 "response": self.response.to_dict(), "provenance": self.provenance}
+
+
+def atomic_write_json(path: Path | str, data: Any, **dumps_options) -> None:
+    """Write ``data`` as JSON (indent 1, a final newline) with :func:`atomic_write_text`."""
+    atomic_write_text(Path(path), json.dumps(data, indent=1, **dumps_options) + "\n")
 
 
 def atomic_write_text(path: Path, text: str) -> None:
