@@ -19,21 +19,28 @@ Rows measured side by side, in one process:
   ``torch.set_num_threads(1)``, so that every row is one single-threaded decision;
 - the LLM call: the latency recorded in API cassettes (provenance ``anthropic``);
   manual cassettes record none, and then the paper's 1.29 s is shown, labelled
-  as the paper's.
+  as the paper's;
+- with ``--python PATH`` (repeatable): the pure-Python part again, timed the same
+  way in a child process of another CPython on the same states: each discrete
+  champion's ``policy(state)`` and each feature map's ``phi(o, t)`` (that child
+  imports only the standard library and c2c's stdlib-only modules, so numpy need
+  not be installed for that interpreter). How CPython itself was built (PGO/LTO
+  or not) changes pure-Python timings by 1.5x or more; these rows show it.
 
-    c2c latency [--states 300] [--repeats 5] [--json latency.json]
+Importing this module needs only the standard library (numpy is imported where it is used).
+
+    c2c latency [--states 300] [--repeats 5] [--python PATH ...] [--json latency.json]
 """
 from __future__ import annotations
 
 import json
 import platform
 import statistics
+import subprocess
 import sys
 import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
-
-import numpy as np
 
 DEFAULT_STATES = 300
 DEFAULT_REPEATS = 5
@@ -79,6 +86,7 @@ def time_per_state(policy: Callable[[Any], Any], states: Sequence[Any], repeats:
 
 def summarize(per_state_ns: Sequence[float]) -> dict:
     """Median, 5th and 95th percentile (linear interpolation) across states, in seconds."""
+    import numpy as np
     if not per_state_ns:
         raise ValueError("no states were timed")
     x = np.asarray(per_state_ns, dtype=np.float64) / 1e9
@@ -194,8 +202,9 @@ def evenly(items: list, n: int) -> list:
     return [items[i * len(items) // n] for i in range(n)]
 
 
-def linear_policy(champion: dict, terms: Callable | None) -> Callable[[tuple], np.ndarray]:
+def linear_policy(champion: dict, terms: Callable | None) -> Callable[[tuple], Any]:
     """``(state, t) -> clip(W @ normalize(phi(state, t)), low, high)``; ``terms`` None: phi is the raw observation."""
+    import numpy as np
     from c2c import ars
     from c2c.continuous import make_env
     from c2c.envs.mujoco import to_vector
@@ -228,7 +237,7 @@ def continuous_champion(path: str | Path, states: int = DEFAULT_STATES) -> dict:
         terms = sandbox.load_contained(champion["source"], "terms", 2, sample_args=visited[0]).fn
     kind = "feature map" if champion["source"] is not None else "raw-observation linear"
     return {"task": champion["task"], "file": str(path), "kind": kind, "label": champion.get("label", ""),
-            "policy": linear_policy(champion, terms), "states": visited}
+            "source": champion["source"], "policy": linear_policy(champion, terms), "states": visited}
 
 
 # ----------------------------------------------------------------------------- PPO
@@ -245,8 +254,9 @@ def ppo_missing() -> str | None:
     return None
 
 
-def atari_frames(n: int, seed: int = FRAME_SEED) -> list[np.ndarray]:
+def atari_frames(n: int, seed: int = FRAME_SEED) -> list:
     """``n`` deterministic 4x84x84 uint8 frame stacks (the network's cost does not depend on the pixels)."""
+    import numpy as np
     rng = np.random.default_rng(seed)
     return [rng.integers(0, 256, ATARI_FRAMES, dtype=np.uint8) for _ in range(n)]
 
@@ -257,6 +267,7 @@ def ppo_rows(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS,
     why = ppo_missing()
     if why:
         return [skipped(CNN, "ppo", why), skipped(MLP, "ppo", why)]
+    import numpy as np
     import torch
     from gymnasium import spaces
     from stable_baselines3 import PPO
@@ -311,17 +322,110 @@ def paper_rows() -> list[dict]:
              "p5_s": None, "p95_s": None, "note": "published (reference-facts section 5)"} for name, s in PAPER]
 
 
+# ----------------------------------------------------------------------------- other interpreters
+
+
+def this_interpreter() -> dict:
+    return {"implementation": platform.python_implementation(), "version": platform.python_version(),
+            "executable": sys.executable}
+
+
+def child_programs(discrete: Sequence[dict], continuous: Sequence[dict]) -> list[dict]:
+    """What a child interpreter times: each discrete champion's ``policy`` and each feature map's ``terms``.
+
+    ``discrete`` items come from :func:`discrete_champion`, ``continuous`` items from
+    :func:`continuous_champion` (the raw-observation baselines have no program and are left out).
+    """
+    out = [{"name": f"{ch['game']} champion policy(state)", "kind": "controller", "entry": "policy",
+            "source": ch["source"], "args": [[s] for s in ch["states"]]} for ch in discrete]
+    for ch in continuous:
+        if ch.get("source") is not None:
+            out.append({"name": f"{ch['task']} feature map phi(o, t) only", "kind": "feature map", "entry": "terms",
+                        "source": ch["source"], "args": [[s, t] for s, t in ch["states"]]})
+    return out
+
+
+_CHILD = "import sys; sys.path.insert(0, sys.argv[1]); from c2c.latency import _time_in_child; _time_in_child()"
+
+
+def python_rows(python: str, programs: Sequence[dict], repeats: int = DEFAULT_REPEATS,
+                timeout_s: float = 900.0) -> list[dict]:
+    """``programs`` (see :func:`child_programs`) timed by the same protocol in a child process of ``python``.
+
+    The child imports only the standard library and c2c's stdlib-only modules; each
+    program is checked and loaded through ``sandbox.load_contained`` there, as here.
+    Rows are skipped, saying why, if ``python`` cannot run the child.
+    """
+    def all_skipped(why: str) -> list[dict]:
+        return [dict(skipped(f"{p['name']} [{python}]", p["kind"], why), python={"executable": python})
+                for p in programs]
+    job = json.dumps({"repeats": repeats, "programs": [{k: p[k] for k in ("entry", "source", "args")}
+                                                        for p in programs]})
+    try:
+        done = subprocess.run([python, "-c", _CHILD, str(ROOT)], input=job, capture_output=True, text=True,
+                              timeout=timeout_s)
+    except (OSError, subprocess.TimeoutExpired) as e:
+        return all_skipped(f"{python} could not time the programs: {type(e).__name__}: {e}")
+    if done.returncode != 0:
+        last = (done.stderr.strip().splitlines() or ["(no error output)"])[-1]
+        return all_skipped(f"{python} could not time the programs (exit {done.returncode}): {last}; "
+                           "it needs CPython 3.11 or newer")
+    reply = json.loads(done.stdout)
+    where = {k: reply[k] for k in ("implementation", "version", "executable")}
+    label = f"{where['implementation']} {where['version']} {python}"
+    return [{"name": f"{p['name']} [{label}]", "kind": p["kind"], "source": "measured",
+             "states": len(per_state), "repeats": repeats, **summarize(per_state),
+             "note": f"timed in a child process of {where['executable']}", "python": where}
+            for p, per_state in zip(programs, reply["per_state_ns"])]
+
+
+def _time_in_child() -> None:
+    """The child's side of :func:`python_rows`: programs as JSON on stdin, per-state medians as JSON on stdout."""
+    from c2c import sandbox
+    job = json.load(sys.stdin)
+    per_state = []
+    for p in job["programs"]:
+        args = [tuple(a) for a in p["args"]]
+        fn = sandbox.load_contained(p["source"], p["entry"], sample_args=args[0]).fn
+        if p["entry"] == "policy":
+            per_state.append(time_per_state(fn, [a[0] for a in args], job["repeats"]))
+        else:
+            per_state.append(time_per_state(lambda a: fn(a[0], a[1]), args, job["repeats"]))
+    json.dump({**this_interpreter(), "per_state_ns": per_state}, sys.stdout)
+
+
+def interpreter_speedups(rows: Sequence[dict]) -> list[dict]:
+    """For each program timed under several interpreters: each one's median against the first one's."""
+    by_program: dict[str, list[dict]] = {}
+    for r in rows:
+        if r.get("python") and r["source"] == "measured":
+            by_program.setdefault(r["name"].rsplit(" [", 1)[0], []).append(r)
+    out = []
+    for program_name, timed in by_program.items():
+        base = timed[0]
+        for r in timed[1:]:
+            out.append({"program": program_name, "baseline": base["python"]["executable"],
+                        "python": r["python"]["executable"], "version": r["python"]["version"],
+                        "speedup": base["median_s"] / r["median_s"]})
+    return out
+
+
 # ----------------------------------------------------------------------------- everything
 
 
 def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bool = True,
         runs: Path = RUNS, continuous: Path = CONTINUOUS, cassettes: Path = CASSETTES,
-        log: Callable[[str], None] = lambda _: None) -> dict:
-    """Measure every row; return the JSON-able result (see :func:`table`)."""
-    rows, mujoco_states = [], None
+        pythons: Sequence[str] = (), log: Callable[[str], None] = lambda _: None) -> dict:
+    """Measure every row; return the JSON-able result (see :func:`table`).
+
+    ``pythons``: other interpreters to time the pure-Python part under (:func:`python_rows`);
+    when given, this interpreter is timed the same way first, as their baseline.
+    """
+    rows, mujoco_states, played_discrete, played_continuous = [], None, [], []
     for path in discrete_runs(runs):
         log(f"playing the champion of {path} to collect its states")
         ch = discrete_champion(path, states)
+        played_discrete.append(ch)
         policy = load_policy(ch["source"], ch["states"][0])
         rows.append(measure(f"{ch['game']} champion policy(state)", policy, ch["states"], repeats,
                             note=f"{ch['run']}; object API included; episode score {ch['score']}, "
@@ -329,6 +433,7 @@ def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bo
     for path in continuous_champions(continuous, runs):
         log(f"playing the stored continuous champion {path}")
         ch = continuous_champion(path, states)
+        played_continuous.append(ch)
         rows.append(measure(f"{ch['task']} {ch['kind']} clip(W @ normalize(phi(o, t)))", ch["policy"],
                             ch["states"], repeats, note=f"{ch['file']}; {ch['label']}"))
         if mujoco_states is None and ch["task"] == "halfcheetah":
@@ -336,12 +441,18 @@ def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bo
     if ppo:
         log("timing the PPO policies")
         rows += ppo_rows(states, repeats, mujoco_states)
+    if pythons:
+        programs = child_programs(played_discrete, played_continuous)
+        for python in [sys.executable, *pythons]:
+            log(f"timing the programs under {python}")
+            rows += python_rows(python, programs, repeats)
     rows += llm_rows(cassettes)
     rows += paper_rows()
     return {"format": FORMAT, "states": states, "repeats": repeats, "clock": "time.perf_counter_ns",
-            "machine": {"python": platform.python_version(), "processor": platform.processor() or platform.machine(),
-                        "platform": platform.platform()},
-            "rows": rows, "ratios": ratios(rows)}
+            "machine": {"python": platform.python_version(), "executable": sys.executable,
+                        "implementation": platform.python_implementation(),
+                        "processor": platform.processor() or platform.machine(), "platform": platform.platform()},
+            "rows": rows, "ratios": ratios(rows), "interpreters": interpreter_speedups(rows)}
 
 
 def ratios(rows: list[dict]) -> list[dict]:
@@ -370,18 +481,28 @@ def table(result: dict) -> str:
     rows = result["rows"]
     width = max(len(r["name"]) for r in rows)
     lines = [f"decision latency: {result['states']} states x {result['repeats']} repeats, median per state, "
-             "then median / p5 / p95 across states",
-             f"{'row':<{width}}  {'source':<8} {'median':>10} {'p5':>10} {'p95':>10}", "-" * (width + 44)]
+             "then median / p5 / p95 across states"]
+    machine = result.get("machine")
+    if machine:
+        lines.append(f"measured in {machine['implementation']} {machine['python']} ({machine['executable']})")
+    lines += [f"{'row':<{width}}  {'source':<8} {'median':>10} {'p5':>10} {'p95':>10}", "-" * (width + 44)]
     for r in rows:
         lines.append(f"{r['name']:<{width}}  {r['source']:<8} {fmt_s(r['median_s']):>10} {fmt_s(r['p5_s']):>10} "
                      f"{fmt_s(r['p95_s']):>10}")
-    notes = [r for r in rows if r["source"] == "skipped"]
-    for r in notes[:1]:
-        lines.append(r["note"])
+    shown = set()
+    for r in rows:
+        if r["source"] == "skipped" and r["note"] not in shown:
+            shown.add(r["note"])
+            lines.append(r["note"])
     if result["ratios"]:
         lines.append("ratios (PPO median / controller median):")
         for q in result["ratios"]:
             lines.append(f"  {q['ppo'].split(' (')[0]} / {q['controller']}: {q['ratio']:,.0f}x")
+    if result.get("interpreters"):
+        lines.append("the same programs under other interpreters (first interpreter's median / this one's):")
+        for q in result["interpreters"]:
+            lines.append(f"  {q['program']}: {q['python']} ({q['version']}) is {q['speedup']:.2f}x as fast as "
+                         f"{q['baseline']}")
     paper = dict(PAPER)
     lines.append(f"paper: PPO / controller = {paper['paper: PPO policy'] / paper['paper: c2c controller (Apple M4 Max)']:.1f}x "
                  "(76.5 us / 11.4 us)")
@@ -397,6 +518,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--repeats", type=int, default=DEFAULT_REPEATS,
                         help=f"timings per state; the median is kept (default {DEFAULT_REPEATS})")
     parser.add_argument("--no-ppo", action="store_true", help="leave out the PPO rows")
+    parser.add_argument("--python", action="append", default=[], metavar="PATH",
+                        help="also time the programs under this interpreter (CPython >= 3.11; repeatable), "
+                             "beside this one; e.g. --python /usr/bin/python3")
     parser.add_argument("--json", default=None, metavar="FILE", help="also write the full result as JSON")
 
 
@@ -404,7 +528,8 @@ def run_cli(args) -> int:
     if args.states < 1 or args.repeats < 1:
         print("c2c latency: --states and --repeats must be at least 1", file=sys.stderr)
         return 2
-    result = run(args.states, args.repeats, ppo=not args.no_ppo, log=lambda m: print(m, file=sys.stderr))
+    result = run(args.states, args.repeats, ppo=not args.no_ppo, pythons=args.python,
+                 log=lambda m: print(m, file=sys.stderr))
     print(table(result))
     if args.json:
         from c2c.llm.store import atomic_write_json

@@ -243,11 +243,12 @@ def continuous_table(result: dict) -> str:
     if not rows:
         return "Continuous control: no stored champion"
     fresh = result["reevaluated"]
+    tw = max(12, *(len(r["task"]) for r in rows))
     lines = ["Continuous control: stored champions (test median return) beside the paper's",
-             f"{'task':<12} {'features':<16} {'return':>9} {'fit env steps':>13} {'paper':>9} {'paper steps':>11}"
+             f"{'task':<{tw}} {'features':<16} {'return':>9} {'fit env steps':>13} {'paper':>9} {'paper steps':>11}"
              + (f" {'fresh':>9}" if fresh else "") + "  label"]
     for r in rows:
-        line = (f"{r['task']:<12} {r['features']:<16} {_n(r['test_median'], ',.2f'):>9} {_n(r['fit_env_steps']):>13} "
+        line = (f"{r['task']:<{tw}} {r['features']:<16} {_n(r['test_median'], ',.2f'):>9} {_n(r['fit_env_steps']):>13} "
                 f"{_n(r['paper'], ',.2f'):>9} {_n(r['paper_env_steps']):>11}")
         if fresh:
             line += f" {_n((r['fresh'] or {}).get('test_median'), ',.2f'):>9}"

@@ -163,6 +163,59 @@ def test_command_line_options():
     parser = argparse.ArgumentParser()
     latency.add_arguments(parser)
     args = parser.parse_args([])
-    assert (args.states, args.repeats, args.json) == (latency.DEFAULT_STATES, latency.DEFAULT_REPEATS, None)
+    assert (args.states, args.repeats, args.json, args.python) == (latency.DEFAULT_STATES, latency.DEFAULT_REPEATS,
+                                                                   None, [])
+    args = parser.parse_args(["--python", "/a", "--python", "/b"])
+    assert args.python == ["/a", "/b"]
     args = parser.parse_args(["--states", "0"])
     assert latency.run_cli(args) == 2
+
+
+def test_programs_time_in_a_child_interpreter_and_label_it(tmp_path):
+    run = tiny_run(tmp_path)
+    ch = latency.discrete_champion(run, states=6)
+    phi = {"task": "toy", "source": "def terms(state, t):\n    return [state['a'][0] * t, 1.0]\n",
+           "states": [({"a": [float(i)]}, i) for i in range(4)]}
+    programs = latency.child_programs([ch], [phi, {"task": "toy", "source": None, "states": []}])
+    assert [p["name"] for p in programs] == ["flappy champion policy(state)", "toy feature map phi(o, t) only"]
+    rows = latency.python_rows(sys.executable, programs, repeats=2)
+    assert [r["source"] for r in rows] == ["measured", "measured"]
+    assert [r["states"] for r in rows] == [6, 4]
+    assert rows[0]["name"].startswith("flappy champion policy(state) [CPython ")
+    assert rows[0]["python"]["executable"] and rows[1]["kind"] == "feature map"
+    assert all(0 < r["p5_s"] <= r["median_s"] <= r["p95_s"] for r in rows)
+    json.dumps(rows)
+
+
+def test_an_interpreter_that_cannot_run_the_child_gives_skipped_rows_saying_why(tmp_path):
+    programs = [{"name": "p", "kind": "controller", "entry": "policy", "source": HOVER, "args": [[{}]]}]
+    missing = str(tmp_path / "no-such-python")
+    rows = latency.python_rows(missing, programs)
+    assert [r["source"] for r in rows] == ["skipped"] and missing in rows[0]["note"]
+    not_python = tmp_path / "false-python"
+    not_python.write_text("#!/bin/sh\necho 'unsupported' >&2\nexit 3\n")
+    not_python.chmod(0o755)
+    rows = latency.python_rows(str(not_python), programs)
+    assert rows[0]["source"] == "skipped" and "exit 3" in rows[0]["note"] and "unsupported" in rows[0]["note"]
+
+
+def test_the_child_side_needs_no_numpy():
+    code = ("import sys; sys.modules['numpy'] = None; sys.path.insert(0, sys.argv[1]); "
+            "from c2c.latency import _time_in_child; _time_in_child()")
+    job = {"repeats": 3, "programs": [{"entry": "policy", "source": HOVER, "args": [[{"bird": [[0, 400]]}]] * 5}]}
+    import subprocess
+    done = subprocess.run([sys.executable, "-c", code, str(latency.ROOT)], input=json.dumps(job),
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    reply = json.loads(done.stdout)
+    assert len(reply["per_state_ns"][0]) == 5 and all(ns > 0 for ns in reply["per_state_ns"][0])
+
+
+def test_interpreter_speedups_compare_each_program_with_the_first_interpreter():
+    def row(name, exe, median):
+        return {"name": f"{name} [{exe}]", "source": "measured", "median_s": median,
+                "python": {"executable": exe, "version": "3.x"}}
+    rows = [row("a", "/one", 2.0), row("b", "/one", 9.0), row("a", "/two", 1.0), row("b", "/two", 3.0),
+            {"name": "plain", "source": "measured", "median_s": 1.0}]
+    got = latency.interpreter_speedups(rows)
+    assert [(q["program"], q["python"], q["speedup"]) for q in got] == [("a", "/two", 2.0), ("b", "/two", 3.0)]
