@@ -18,7 +18,7 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
-from c2c import program, sandbox  # noqa: E402
+from c2c import latency, program, sandbox  # noqa: E402
 from c2c.rollout import play_contained, play_episode  # noqa: E402
 from c2c.schema import objects  # noqa: E402
 
@@ -60,17 +60,8 @@ def plain_policy():
 
 
 def median_ns(fn, sample: list[dict], repeats: int) -> float:
-    """Median over states of the median of ``repeats`` timed calls."""
-    clock = time.perf_counter_ns
-    per_state = []
-    for s in sample:
-        t = []
-        for _ in range(repeats):
-            t0 = clock()
-            fn(s)
-            t.append(clock() - t0)
-        per_state.append(statistics.median(t))
-    return statistics.median(per_state)
+    """Median over states of the median of ``repeats`` timed calls (the latency protocol's timing)."""
+    return statistics.median(latency.time_per_state(fn, sample, repeats))
 
 
 def main() -> None:
