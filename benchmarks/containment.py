@@ -4,9 +4,10 @@
 
 Prints the median decision time of a Pong-style policy (i) defined as plain
 Python with the real builtins and (ii) checked and loaded by c2c.program, on
-the same states, in the same run, and their ratio (target: at most 1.2x). It
-also prints what the sandbox costs per episode (fork, limits, JSON result) next
-to playing the same episode in process.
+the same states, in the same run (inside one contained child, where programs
+run), and their ratio (target: at most 1.2x). It also prints what an isolated
+child costs (namespace, dropped uid, limits, scratch folder) beside a bare
+fork measured in the same run (target: under 50 ms), and one whole episode.
 """
 from __future__ import annotations
 
@@ -19,7 +20,7 @@ from pathlib import Path
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 
 from c2c import latency, program, sandbox  # noqa: E402
-from c2c.rollout import play_contained, play_episode  # noqa: E402
+from c2c.rollout import play_contained  # noqa: E402
 from c2c.schema import objects  # noqa: E402
 
 POLICY = '''\
@@ -64,11 +65,8 @@ def median_ns(fn, sample: list[dict], repeats: int) -> float:
     return statistics.median(latency.time_per_state(fn, sample, repeats))
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--quick", action="store_true")
-    args = ap.parse_args()
-    n, repeats, rounds = (300, 5, 3) if args.quick else (300, 25, 7)
+def _decision_times(n: int, repeats: int, rounds: int) -> dict:
+    """Runs in a contained child (the only place a program may be loaded): both policies, alternating."""
     sample = states(n)
     plain, loaded = plain_policy(), program.load(POLICY).fn
     assert [plain(s) for s in sample] == [loaded(s) for s in sample]
@@ -76,24 +74,55 @@ def main() -> None:
     for _ in range(rounds):                    # alternate to share the machine's noise
         a.append(median_ns(plain, sample, repeats))
         b.append(median_ns(loaded, sample, repeats))
-    pa, pb = statistics.median(a), statistics.median(b)
-    print(f"decision time, median of {n} states x {repeats} calls, {rounds} alternating rounds")
+    return {"plain": statistics.median(a), "loaded": statistics.median(b)}
+
+
+def _bare_fork(fn) -> float:
+    """Today's floor: fork, call, JSON back through a pipe, wait; no isolation layer."""
+    import json
+    import os
+    t0 = time.perf_counter()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:
+        os.close(r)
+        os.write(w, json.dumps(fn()).encode())
+        os._exit(0)
+    os.close(w)
+    with os.fdopen(r, "rb") as f:
+        json.loads(f.read())
+    os.waitpid(pid, 0)
+    return time.perf_counter() - t0
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true")
+    args = ap.parse_args()
+    n, repeats, rounds = (300, 5, 3) if args.quick else (300, 25, 7)
+    out = sandbox.run(_decision_times, n, repeats, rounds, limits=sandbox.Limits(time_s=600))
+    assert out.ok, out.error
+    pa, pb = out.value["plain"], out.value["loaded"]
+    print(f"decision time, median of {n} states x {repeats} calls, {rounds} alternating rounds, "
+          "both timed inside one contained child")
     print(f"  plain Python policy     {pa / 1000:8.3f} us")
     print(f"  c2c-loaded policy       {pb / 1000:8.3f} us")
     print(f"  ratio loaded/plain      {pb / pa:8.3f}   (target <= 1.2)")
 
     from conftest import TinyEnv
+    import numpy  # noqa: F401  (a realistic host: numpy loaded, as in every c2c run)
+    calls = 20 if args.quick else 100
+    bare = statistics.median(_bare_fork(lambda: 1) for _ in range(calls))
+    isolated = statistics.median(sandbox.run(len, [1]).elapsed_s for _ in range(calls))
+    print(f"per child, median of {calls}: bare fork + JSON {bare * 1000:.2f} ms, isolated child "
+          f"(namespace, uid, limits, scratch) {isolated * 1000:.2f} ms, ratio {isolated / bare:.2f} "
+          "(target: isolated < 50 ms)")
     episodes = 5 if args.quick else 20
-    t0 = time.perf_counter()
-    for i in range(episodes):
-        play_episode(loaded, TinyEnv(200), seed=i, fallback="noop")
-    inproc = (time.perf_counter() - t0) / episodes
     t0 = time.perf_counter()
     for i in range(episodes):
         play_contained(POLICY, lambda: TinyEnv(200), seed=i, fallback="noop", limits=sandbox.Limits(time_s=30))
     contained = (time.perf_counter() - t0) / episodes
-    print(f"episode of 200 ticks: in process {inproc * 1000:.2f} ms, sandboxed {contained * 1000:.2f} ms "
-          f"(fork + limits + load + JSON: {1000 * (contained - inproc):.2f} ms per episode)")
+    print(f"episode of 200 ticks in its isolated child: {contained * 1000:.2f} ms (load, play, record, JSON)")
 
 
 if __name__ == "__main__":

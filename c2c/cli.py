@@ -22,24 +22,57 @@ def cmd_llm_pending(args) -> int:
     if not keys:
         print(f"no prompts are waiting for a manual answer in {store.pending_dir}")
         return 0
+    from c2c.llm import CassetteError
     for key in keys:
-        req = store.pending_request(key)
-        print(f"{key}  model={req.model} sample={req.sample} chars={len(req.prompt_text())}  "
-              f"prompt: {store.prompt_path(key)}")
-    print(f"\nanswer one with:  c2c llm answer KEY REPLY.txt")
+        try:
+            req = store.pending_request(key)
+        except CassetteError as e:
+            print(f"c2c llm pending: {e}", file=sys.stderr)
+            return 1
+        print(f"{key}  provider={req.provider} model={req.model} sample={req.sample} max_tokens={req.max_tokens} "
+              f"chars={len(req.prompt_text())}  prompt: {store.prompt_path(key)}")
+    if args.export:
+        written = store.export_pending(args.export)
+        print(f"\nexported {len(written)} prompt(s) to {args.export}: KEY.txt is the exact text to answer, "
+              "KEY.json its key, model, max_tokens, stop sequences and sha256")
+        print("answer one with:  c2c llm answer KEY REPLY.txt --answered-by NAME "
+              f"--sidecar {Path(args.export) / 'KEY.json'}")
+    else:
+        print("\nexport them with:  c2c llm pending --export DIR")
+        print("answer one with:  c2c llm answer KEY REPLY.txt --answered-by NAME")
     return 0
 
 
 def cmd_llm_answer(args) -> int:
-    from c2c.llm import answer_pending
+    from c2c.llm import CassetteError, PromptChanged, answer_pending
+
+    def refuse(why: str) -> int:
+        print(f"c2c llm answer: refused: {why}", file=sys.stderr)
+        return 2
+
     store = _store(args)
     pending = store.pending_keys()
     hits = [k for k in pending if k == args.key or k.startswith(args.key)]
     if len(hits) != 1:
         why = "no prompt is pending under that key" if not hits else f"the prefix matches {len(hits)} pending prompts"
-        print(f"c2c llm answer: refused: {why} ({args.key}). `c2c llm pending` lists the waiting prompts.",
-              file=sys.stderr)
-        return 2
+        return refuse(f"{why} ({args.key}). `c2c llm pending` lists the waiting prompts.")
+    key = hits[0]
+    if not args.answered_by or not args.answered_by.strip():
+        return refuse("say who wrote the reply with --answered-by NAME (a model name such as "
+                      "'claude-opus-4-1', or a person); it is stored in the cassette's provenance")
+    expected = args.prompt_sha256
+    if args.sidecar:
+        try:
+            sidecar = json.loads(Path(args.sidecar).read_text(encoding="utf-8"))
+            side_key, side_hash = sidecar["key"], sidecar["sha256"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            return refuse(f"cannot read the sidecar {args.sidecar} ({type(e).__name__}: {e}); it is the KEY.json "
+                          "that `c2c llm pending --export DIR` wrote")
+        if side_key != key:
+            return refuse(f"the sidecar {args.sidecar} is for {side_key}, not {key}")
+        if expected is not None and expected.strip().lower() != str(side_hash).lower():
+            return refuse("--prompt-sha256 and the sidecar's sha256 differ")
+        expected = str(side_hash)
     path = Path(args.file)
     try:
         text = path.read_text(encoding="utf-8")
@@ -47,14 +80,32 @@ def cmd_llm_answer(args) -> int:
         print(f"c2c llm answer: cannot read {path}: {e}", file=sys.stderr)
         return 2
     if not text.strip():
-        print(f"c2c llm answer: refused: {path} is empty", file=sys.stderr)
-        return 2
-    cassette = answer_pending(store, hits[0], text, model=args.model)
-    print(f"stored {cassette.key} ({len(text)} chars, provenance manual) in {store.path(cassette.key)}")
+        return refuse(f"{path} is empty")
+    try:
+        request = store.pending_request(key)
+    except CassetteError as e:
+        return refuse(str(e))
+    if text == request.prompt_text():
+        return refuse(f"{path} holds the prompt itself, not a reply to it")
+    try:
+        cassette = answer_pending(store, key, text, answered_by=args.answered_by, model=args.model,
+                                  prompt_sha256=expected)
+    except PromptChanged as e:
+        return refuse(str(e))
+    r = cassette.response
+    how = "verbatim"
+    if r.stop_reason == "max_tokens":
+        how = (f"CUT at max_tokens={cassette.request.max_tokens} (estimate: ceil(characters / 4)): kept "
+               f"{len(r.text)} of {len(text)} characters, stored flagged truncated")
+    elif r.stop_reason == "stop_sequence":
+        how = f"cut before the stop sequence {r.stop_sequence!r}: kept {len(r.text)} of {len(text)} characters"
+    print(f"stored {cassette.key} ({how}; answered by {cassette.provenance['answered_by']}, provenance manual) "
+          f"in {store.path(cassette.key)}")
     return 0
 
 
 def cmd_llm_show(args) -> int:
+    from c2c.runs import answered_by
     store = _store(args)
     try:
         key = store.resolve(args.key)
@@ -63,7 +114,8 @@ def cmd_llm_show(args) -> int:
         return 2
     if key in store:
         c = store.load(key)
-        print(f"key: {c.key}\nprovenance: {json.dumps(c.provenance)}\nmodel asked: {c.request.model}  "
+        print(f"key: {c.key}\nprovenance: {json.dumps(c.provenance)}\nprovider: {c.request.provider}  "
+              f"model asked: {c.request.model}  answered by: {answered_by(c)}  "
               f"sample: {c.request.sample}  max_tokens: {c.request.max_tokens}")
         print(f"response: stop_reason={c.response.stop_reason} truncated={c.response.truncated} "
               f"usage={c.response.usage} model={c.response.model}")
@@ -71,7 +123,8 @@ def cmd_llm_show(args) -> int:
         print("\n===== reply =====\n" + c.response.text)
     else:
         req = store.pending_request(key)
-        print(f"key: {key} (pending: waiting for a manual answer)\n\n===== prompt =====\n{req.prompt_text()}")
+        print(f"key: {key} (pending: waiting for a manual answer)  sha256: {req.prompt_sha256()}\n\n"
+              f"===== prompt =====\n{req.prompt_text()}")
     return 0
 
 
@@ -89,6 +142,19 @@ def cmd_llm_verify(args) -> int:
         sources[c.provenance.get("source", "?")] = sources.get(c.provenance.get("source", "?"), 0) + 1
     detail = ", ".join(f"{v} {k}" for k, v in sorted(sources.items())) or "none recorded yet"
     print(f"ok: {n} cassette(s) in {store.root} parse, match their keys and hold no credential ({detail})")
+    over = store.limit_findings()
+    if over:
+        print(f"\nover the request's limit: {len(over)} cassette(s) hold a reply the API could not have returned "
+              "for its request (longer than max_tokens by the estimate ceil(characters / 4) and not marked "
+              "truncated, or containing a stop sequence):")
+        for line in over:
+            print(f"OVER {line}")
+        print("Re-record them (C2C_LLM=rewrite), or answer them again through `c2c llm answer`, which cuts a "
+              "reply at the limit." + ("" if args.strict else " (exit status 0: pass --strict to fail on these)"))
+        if args.strict:
+            return 1
+    else:
+        print("every reply is within its request's max_tokens and stop sequences")
     return 0
 
 
@@ -141,7 +207,7 @@ def cmd_synthesize(args) -> int:
     options = json.loads(args.env_options) if args.env_options else {}
     config = Config(game=args.game, episodes=args.episodes, model=args.model, seed=args.seed, env_options=options)
     out = Path(args.out or f"runs/{args.game}-s{args.seed}")
-    record, rc = _run_loop(config, LLM(args.llm), out)
+    record, rc = _run_loop(config, LLM(args.llm, provider=args.provider, base_url=args.base_url), out)
     if record is not None:
         print(episode_table(record))
         print(f"run record: {out / 'run.json'}")
@@ -173,8 +239,10 @@ def replay_run(path: Path, progress: bool = True) -> tuple[object, object, str |
     recorded = RunRecord.load(path)
     p = recorded["protocol"]
     config = Config(**{k: p[k] for k in Config.__dataclass_fields__ if k in p})
+    providers = {e["provider"] for e in recorded["exchanges"] if e.get("provider")}   # older records: anthropic
+    llm = LLM("replay", provider=providers.pop() if len(providers) == 1 else None)
     with tempfile.TemporaryDirectory() as tmp:
-        fresh = Revision(config, LLM("replay"), tmp, memo=None, progress=progress).run()
+        fresh = Revision(config, llm, tmp, memo=None, progress=progress).run()
     for i, (a, b) in enumerate(zip(recorded.episodes, fresh.episodes), 1):
         for key in ("score", "ticks", "fallbacks", "program"):
             if a[key] != b[key]:
@@ -238,14 +306,13 @@ def cmd_eval(args) -> int:
         source = path.read_text(encoding="utf-8")
     try:
         source = extract_code(source)
-        sandbox.load_contained(source)
+        sandbox.trial(source)
     except ProgramError as e:
         print(f"c2c eval: {path}: {e}", file=sys.stderr)
         return 2
     options = {"variant": args.variant} if args.variant else {}
     env = make(args.env, **options)
-    cap = episode_cap(env) or 20000
-    limits = sandbox.Limits(time_s=30 + 0.005 * cap)
+    limits = (sandbox.Limits(time_s=args.time_limit) if args.time_limit else sandbox.Limits.for_cap(episode_cap(env)))
     fallback = facts(args.env).fallback
     print(f"{'seed':>6} {'score':>8} {'ticks':>7} {'fallbacks':>9}  end")
     for seed in args.seeds:
@@ -254,6 +321,55 @@ def cmd_eval(args) -> int:
                                                         "lost" if ep["lost"] else "ended")
         print(f"{seed:>6} {ep['score']!s:>8} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {end}")
     return 0
+
+
+def add_provider_arguments(p: argparse.ArgumentParser) -> None:
+    """--provider and --base-url: where the LLM calls of a command go."""
+    from c2c.llm import PROVIDERS
+    p.add_argument("--provider", choices=PROVIDERS, default=None,
+                   help="the LLM provider, part of every cassette key (default: $C2C_PROVIDER, else anthropic); "
+                        "openai serves any chat-completions server")
+    p.add_argument("--base-url", default=None, metavar="URL",
+                   help="where live calls go, e.g. http://127.0.0.1:8000/v1 for a local server (default: "
+                        "$C2C_BASE_URL, else the provider's API); not part of the key, kept in provenance")
+
+
+def cmd_doctor(args) -> int:
+    from c2c import sandbox
+    report = sandbox.layers()
+    print("containment layers of a contained child on this machine:")
+    for name, state in report["layers"].items():
+        print(f"  {name:<32} {state}")
+    print("what a probe child meets under them:")
+    for name, value in report["probe"].items():
+        print(f"  {name:<32} {value}")
+    off = [n for n, s in report["layers"].items() if s != "on"]
+    if off:
+        print(f"warning: {len(off)} layer(s) unavailable here: {', '.join(off)}; the others still hold")
+    return 0
+
+
+def _with_llm_target(run):
+    """``run`` with its --provider/--base-url (when it has them) reaching every LLM it builds, and its
+    worker processes, as $C2C_PROVIDER/$C2C_BASE_URL for the length of the command."""
+    import functools
+    import os
+
+    @functools.wraps(run)
+    def wrapped(args):
+        saved = {var: os.environ.get(var) for var in ("C2C_PROVIDER", "C2C_BASE_URL")}
+        for flag, var in (("provider", "C2C_PROVIDER"), ("base_url", "C2C_BASE_URL")):
+            if getattr(args, flag, None):
+                os.environ[var] = getattr(args, flag)
+        try:
+            return run(args)
+        finally:
+            for var, value in saved.items():
+                if value is None:
+                    os.environ.pop(var, None)
+                else:
+                    os.environ[var] = value
+    return wrapped
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -269,17 +385,31 @@ def build_parser() -> argparse.ArgumentParser:
     llm = command("llm", "the LLM record/replay cache: pending, answer, show, verify")
     llm.add_argument("--cassettes", default=None, help="cassette folder (default: $C2C_CASSETTES or ./cassettes)")
     lsub = llm.add_subparsers(dest="llm_command", metavar="ACTION", required=True)
-    lsub.add_parser("pending", help="prompts waiting for a manual answer").set_defaults(func=cmd_llm_pending)
-    a = lsub.add_parser("answer", help="store FILE's text verbatim as the reply to a pending prompt")
+    pe = lsub.add_parser("pending", help="prompts waiting for a manual answer")
+    pe.add_argument("--export", default=None, metavar="DIR",
+                    help="write each prompt's exact text to DIR/KEY.txt with a DIR/KEY.json sidecar (key, model, "
+                         "max_tokens, stop sequences, sha256)")
+    pe.set_defaults(func=cmd_llm_pending)
+    a = lsub.add_parser("answer", help="store FILE's text as the reply to a pending prompt, cut as the API would "
+                                       "cut it (max_tokens, stop sequences)")
     a.add_argument("key")
     a.add_argument("file")
-    a.add_argument("--model", default=None, help="who answered, if known (stored as the response model)")
+    a.add_argument("--answered-by", default=None, metavar="NAME",
+                   help="required: who wrote the reply (a model name, or a person); kept in provenance")
+    a.add_argument("--prompt-sha256", default=None, metavar="HEX",
+                   help="the sha256 of the prompt text the reply was made for; refused if the prompt differs")
+    a.add_argument("--sidecar", default=None, metavar="FILE",
+                   help="the KEY.json written by `pending --export`: checks its key and sha256")
+    a.add_argument("--model", default=None, help="the model id to store as the response model "
+                                                   "(default: the --answered-by name)")
     a.set_defaults(func=cmd_llm_answer)
     s = lsub.add_parser("show", help="show a cassette or pending prompt by key or unique prefix")
     s.add_argument("key")
     s.set_defaults(func=cmd_llm_show)
-    lsub.add_parser("verify", help="check every cassette parses, matches its key, holds no credential"
-                    ).set_defaults(func=cmd_llm_verify)
+    v = lsub.add_parser("verify", help="check every cassette parses, matches its key, holds no credential; "
+                                       "list replies over their request's limit")
+    v.add_argument("--strict", action="store_true", help="also fail (exit 1) when a reply is over its request's limit")
+    v.set_defaults(func=cmd_llm_verify)
 
     cache = command("cache", "the local rollout memo: clear")
     csub = cache.add_subparsers(dest="cache_command", metavar="ACTION", required=True)
@@ -296,6 +426,7 @@ def build_parser() -> argparse.ArgumentParser:
     sy.add_argument("--episodes", type=int, default=20)
     sy.add_argument("--llm", default=None, help="replay (default, or $C2C_LLM), record, rewrite, live, manual")
     sy.add_argument("--model", default="claude-haiku-4-5")
+    add_provider_arguments(sy)
     sy.add_argument("--seed", type=int, default=42)
     sy.add_argument("--out", default=None, help="run folder (default runs/GAME-sSEED)")
     sy.add_argument("--env-options", default=None, help="JSON dict of env options, e.g. '{\"variant\": \"heavy\"}'")
@@ -309,7 +440,11 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--env", required=True)
     ev.add_argument("--variant", default=None)
     ev.add_argument("--seeds", type=int, nargs="+", default=[42])
+    ev.add_argument("--time-limit", type=float, default=None, metavar="S",
+                    help="seconds per episode (default: 30 s plus 5 ms per decision of the episode cap)")
     ev.set_defaults(func=cmd_eval)
+    dr = command("doctor", "which containment layers hold on this machine, shown by a probe child")
+    dr.set_defaults(func=cmd_doctor)
     dm = command("demo", "replay the recorded Pong run offline and print its episodes and champion")
     dm.add_argument("--quiet", action="store_true")
     dm.set_defaults(func=cmd_demo)
@@ -329,7 +464,7 @@ def build_parser() -> argparse.ArgumentParser:
     ]:
         sp = command(name, text)
         add_arguments(sp)
-        sp.set_defaults(func=run)
+        sp.set_defaults(func=_with_llm_target(run))
 
     # argparse wraps long subcommand names onto two lines; list them one per line ourselves.
     width = max(len(name) for name in sub.choices) + 2
@@ -338,13 +473,25 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _terminate(signum, frame):
+    """SIGTERM ends the command the way Ctrl-C does: running children killed, records kept."""
+    raise KeyboardInterrupt(f"signal {signum}")
+
+
 def main(argv: list[str] | None = None) -> int:
+    import signal
+
+    from c2c import sandbox
     args = build_parser().parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)
     except KeyboardInterrupt:
+        sandbox.kill_all()
         print("interrupted; everything recorded so far is kept", file=sys.stderr)
         return 130
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 if __name__ == "__main__":

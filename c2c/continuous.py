@@ -3,11 +3,17 @@
 The method of the paper's MuJoCo section (reference-facts section 3), in order:
 
 1. ``random_transitions``: drive the task with uniform random actions and keep
-   the transitions; every 6th goes into the prompt.
+   the transitions; every 6th goes into the prompt. As in the paper, each map
+   gets a fresh sample (``sample_seeds``: map i uses env seed
+   ``random_env_seed + i`` and action seed ``random_action_seed + i``);
+   ``shared_sample`` gives the reference code's single sample for all maps.
+   The prompt (``build_prompt``) is the paper's information and no more
+   (``prompt="paper"``, reference-facts 3c) or c2c's richer first prompt
+   (``prompt="informative"``).
 2. ``synthesize``: ask for L independent feature maps ``terms(state, t)`` of m
-   terms (the same prompt, sample index 0..L-1). A map that fails to load, or
-   does not return m finite floats on the recorded states, is kept with its
-   error and skipped.
+   terms (map i's prompt, sample index i). A map that fails to load, reads a
+   name the observation does not have, or does not return m finite floats on
+   its own sample's states, is kept with its error and skipped.
 3. ``fit_map``: fit ``W`` of ``a = clip(W @ normalize(phi(o, t)), low, high)``
    by ARS (:mod:`c2c.ars`), its rollouts played through :mod:`c2c.parallel`.
 4. select the map whose fit scores best on the VALIDATION seeds, refit it with
@@ -24,9 +30,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import signal
 import statistics
-import threading
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -35,7 +39,8 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from c2c import ars, parallel, program, prompts, sandbox
-from c2c.envs.mujoco import CFRC_EXT_PARTS, CINERT_PARTS, CVEL_PARTS
+from c2c.envs.mujoco import ACTUATOR_FORCE, BODY_BLOCKS
+from c2c.envs.mujoco import VERSIONS as ENV_VERSIONS
 from c2c.llm import LLM, PendingAnswer, Request
 from c2c.runs import RunRecord
 
@@ -49,6 +54,7 @@ RANDOM_ACTION_SEED = 0
 SHOWN_EVERY = 6                          # 240 / 6 = 40 transitions in the prompt
 DECIMALS = 4
 FULL_STATE_MAX = 60                      # wider observations show only joint positions and velocities
+PROMPT = "paper"                         # the default prompt (prompts.CONTINUOUS_PROMPTS)
 VALIDATION_SEEDS = tuple(range(3000, 3010))
 TEST_SEEDS = tuple(range(4000, 4010))
 FIT_SEED = 0                             # ARS direction seed of each map's first fit
@@ -59,9 +65,12 @@ MISSION = "Earn the highest episode return you can."
 CHAMPION_FORMAT = "c2c-continuous-champion-1"
 RAW = None                               # the feature "map" of the baseline: the raw observation
 
-# Observation blocks left out of the prompt for wide observations, by name suffix.
-BLOCKS = {"inertia (cinert)": CINERT_PARTS, "centre-of-mass velocity (cvel)": CVEL_PARTS,
-          "external contact force (cfrc_ext)": CFRC_EXT_PARTS, "actuator force (qfrc_actuator)": ("actuator_force",)}
+# Observation blocks left out of the transition lines for wide observations: name prefix -> title
+# (the informative prompt shows the titles). Body blocks are <prefix>_<body>_<i>, the actuator
+# forces <prefix>_<velocity name>.
+BLOCKS = {"com_inertia": "inertia (cinert)", "com_velocity": "centre-of-mass velocity (cvel)",
+          "external_contact_force": "external contact force (cfrc_ext)",
+          ACTUATOR_FORCE: "actuator force (qfrc_actuator)"}
 
 
 @dataclass
@@ -79,6 +88,8 @@ class Config:
     shown_every: int = SHOWN_EVERY
     decimals: int = DECIMALS
     full_state_max: int = FULL_STATE_MAX
+    prompt: str = PROMPT                 # "paper" or "informative" (prompts.CONTINUOUS_PROMPTS)
+    shared_sample: bool = False          # True: one sample of random transitions for every map
     validation_seeds: tuple[int, ...] = VALIDATION_SEEDS
     test_seeds: tuple[int, ...] = TEST_SEEDS
     fit_seed: int = FIT_SEED
@@ -88,12 +99,31 @@ class Config:
     ars: ars.ARSConfig = field(default_factory=ars.ARSConfig)
     env_options: dict = field(default_factory=dict)
 
+    def __post_init__(self):
+        if self.prompt not in prompts.CONTINUOUS_PROMPTS:
+            raise ValueError(f"prompt must be one of {', '.join(prompts.CONTINUOUS_PROMPTS)}, got {self.prompt!r}")
+
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
         d["ars"] = self.ars.to_dict()
         for k in ("validation_seeds", "test_seeds", "refit_seeds"):
             d[k] = list(d[k])
         return d
+
+    # What a run recorded before a field existed did: the informative prompt, one shared sample.
+    LEGACY = {"prompt": prompts.LEGACY_CONTINUOUS_PROMPT, "shared_sample": True}
+
+    @classmethod
+    def from_protocol(cls, protocol: dict) -> "Config":
+        """The Config of a recorded run (its protocol), old runs included (see ``LEGACY``)."""
+        fields = {f.name for f in dataclasses.fields(cls)}
+        kw = {**cls.LEGACY, **{k: v for k, v in protocol.items() if k in fields}}
+        if isinstance(kw.get("ars"), dict):
+            kw["ars"] = ars.ARSConfig.from_dict(kw["ars"])
+        for k in ("validation_seeds", "test_seeds", "refit_seeds"):
+            if k in kw:
+                kw[k] = tuple(kw[k])
+        return cls(**kw)
 
 
 def make_env(task: str, env_options: dict | None = None):
@@ -124,19 +154,74 @@ def random_transitions(task: str, steps: int = RANDOM_STEPS, env_seed: int = RAN
     return out
 
 
+def sample_seeds(config: Config, index: int) -> tuple[int, int]:
+    """(env seed, action seed) of map ``index``'s sample of random transitions.
+
+    A fresh sample per map, as in the paper: the configured seeds plus the map index
+    (``random_env_seed + index``, ``random_action_seed + index``), so map 0 sees the sample a
+    shared run would. With ``shared_sample`` (the reference code, and every run recorded before
+    the option existed) every map gets the configured seeds.
+    """
+    if config.shared_sample:
+        return config.random_env_seed, config.random_action_seed
+    return config.random_env_seed + index, config.random_action_seed + index
+
+
+def map_samples(config: Config) -> list[dict]:
+    """Per map: its seeds, its random transitions and its prompt.
+
+    A sample (and its prompt) is drawn once per distinct pair of seeds; ``env_steps`` counts
+    the steps of a sample at its first use only.
+    """
+    drawn: dict[tuple[int, int], tuple[list[dict], str]] = {}
+    out = []
+    for index in range(config.maps):
+        seeds = sample_seeds(config, index)
+        fresh = seeds not in drawn
+        if fresh:
+            transitions = random_transitions(config.task, config.random_steps, *seeds,
+                                             env_options=config.env_options)
+            drawn[seeds] = (transitions, build_prompt(config.task, transitions, config))
+        transitions, prompt = drawn[seeds]
+        out.append({"map": index, "env_seed": seeds[0], "action_seed": seeds[1], "transitions": transitions,
+                    "prompt": prompt, "env_steps": len(transitions) if fresh else 0})
+    return out
+
+
+def _block_of(name: str) -> str | None:
+    return next((prefix for prefix in BLOCKS if name.startswith(prefix + "_")), None)
+
+
 def shown_names(names: Sequence[str], full_state_max: int = FULL_STATE_MAX) -> tuple[list[str], dict]:
-    """The names shown in transition lines, and the omitted blocks (title -> names)."""
+    """The names shown in transition lines, and the omitted blocks (prefix -> names).
+
+    Observations wider than ``full_state_max`` (Ant's contact forces, the humanoids' 348) keep
+    their joint positions and velocities in the transition lines and leave out the blocks of
+    ``BLOCKS``: at 40 lines of two states each, every name of a humanoid state would make the
+    prompt several hundred thousand characters long. The prompt then names what it left out
+    (``block_pattern``).
+    """
     if len(names) <= full_state_max:
         return list(names), {}
     omitted: dict[str, list[str]] = {}
     kept = []
     for name in names:
-        title = next((t for t, parts in BLOCKS.items() if any(name.endswith("_" + p) for p in parts)), None)
-        if title is None:
+        block = _block_of(name)
+        if block is None:
             kept.append(name)
         else:
-            omitted.setdefault(title, []).append(name)
+            omitted.setdefault(block, []).append(name)
     return kept, omitted
+
+
+def block_pattern(prefix: str, names: Sequence[str]) -> str:
+    """The names of an omitted block in one phrase, e.g. ``com_velocity_<body>_<i> for i in 0..5 and
+    <body> in torso, lwaist``; expanding it gives ``names`` again, in order."""
+    rest = [name[len(prefix) + 1:] for name in names]
+    if prefix in BODY_BLOCKS:
+        bodies = list(dict.fromkeys(r.rsplit("_", 1)[0] for r in rest))
+        return f"{prefix}_<body>_<i> for i in 0..{BODY_BLOCKS[prefix] - 1} and <body> in {', '.join(bodies)}"
+    return f"{prefix}_<name> for <name> in {', '.join(rest)}"
 
 
 def _rounded(values: dict | list, keep: Sequence[str] | None, decimals: int, as_list: bool = False):
@@ -167,20 +252,46 @@ def _omitted_text(omitted: dict, total: int, kept: int) -> str:
         return ""
     lines = [f"- the observation is wide: the names above and the transition lines below cover only its {kept} "
              f"joint positions and velocities; its other {total - kept} values are in state too, but left out "
-             "here to keep this prompt short. They are these per-body blocks:"]
-    for title, names in omitted.items():
-        parts = [p for p in next(ps for t, ps in BLOCKS.items() if t == title)]
-        owners = []
-        for name in names:
-            owner = next(name[:-len(p) - 1] for p in parts if name.endswith("_" + p))
-            if owner not in owners:
-                owners.append(owner)
-        lines.append(f"  {title}: <name>_{{{', '.join(parts)}}} for <name> in {', '.join(owners)}")
+             "here to keep this prompt short. They are these blocks:"]
+    for prefix, names in omitted.items():
+        lines.append(f"  {BLOCKS[prefix]}: {block_pattern(prefix, names)}")
     return "\n".join(lines) + "\n"
 
 
+def _abridged_text(omitted: dict, total: int, kept: int) -> str:
+    """The paper prompt's one note for wide observations: which names the lines leave out."""
+    if not omitted:
+        return ""
+    return (f"To keep this prompt short, the states below show {kept} of their {total} fields. Every state also "
+            f"holds the other {total - kept}, named:\n"
+            + "".join(f"- {block_pattern(prefix, names)}\n" for prefix, names in omitted.items()))
+
+
 def build_prompt(task: str, transitions: list[dict], config: Config | None = None) -> str:
+    """The feature-map prompt for ``transitions`` in the style ``config.prompt`` names."""
     c = config or Config(task)
+    if c.prompt == "paper":
+        return _paper_prompt(transitions, c)
+    return _informative_prompt(task, transitions, c)
+
+
+def _paper_prompt(transitions: list[dict], c: Config) -> str:
+    """The paper's information and no more (reference-facts 3c): no mission, actuators, bounds,
+    time step, episode cap, normalizer or clipping; the names reach the model as the keys of the
+    transitions' JSON states."""
+    names = list(transitions[0]["state"])
+    kept, omitted = shown_names(names, c.full_state_max)
+    lines = transition_lines(transitions, kept, c.shown_every, c.decimals)
+    fill = {"__M__": str(c.terms), "__FIRST__": names[0], "__DECIMALS__": str(c.decimals),
+            "__ABRIDGED__": _abridged_text(omitted, len(names), len(kept)), "__TRANSITIONS__": "\n".join(lines)}
+    text = prompts.template(prompts.CONTINUOUS_PROMPTS["paper"])
+    for k, v in fill.items():
+        text = text.replace(k, v)
+    return text
+
+
+def _informative_prompt(task: str, transitions: list[dict], c: Config) -> str:
+    """c2c's first prompt, kept byte for byte: recorded runs replay their cassettes through it."""
     env = make_env(task, c.env_options)
     names = list(env.names)
     proto = env.protocol()
@@ -201,7 +312,7 @@ def build_prompt(task: str, transitions: list[dict], config: Config | None = Non
                                                  "in their order" if omitted else "")),
         "__TRANSITIONS__": "\n".join(lines),
     }
-    text = prompts.template("continuous")
+    text = prompts.template(prompts.CONTINUOUS_PROMPTS["informative"])
     for k, v in fill.items():
         text = text.replace(k, v)
     return text
@@ -210,15 +321,87 @@ def build_prompt(task: str, transitions: list[dict], config: Config | None = Non
 # ----------------------------------------------------------------------------- 2. feature maps
 
 
-def _evaluate_on_states(source: str, states: list[tuple[dict, int]], m: int) -> None:
-    """Runs in a sandboxed child: load ``source`` and check m finite floats on every state."""
+ABSENT_KEPT = 50                         # absent names a check reports at most
+
+
+class _WatchedState(dict):
+    """A state that notes each name it is asked for but does not hold: ``state[k]``,
+    ``state.get(k, default)``, ``state.setdefault(k, ...)``, ``state.pop(k, default)``.
+    ``k in state`` is a guard, not a read, and is not noted."""
+
+    __slots__ = ("_absent", "_where")
+
+    def __init__(self, values: dict, absent: dict, where: tuple[int, int]):
+        super().__init__(values)
+        self._absent, self._where = absent, where
+
+    def _note(self, key: Any) -> None:
+        try:
+            held = dict.__contains__(self, key)
+        except TypeError:                    # an unhashable key: dict itself raises below
+            return
+        if not held and len(self._absent) < ABSENT_KEPT:
+            self._absent.setdefault(key if isinstance(key, str) else repr(key), self._where)
+
+    def __missing__(self, key):
+        self._note(key)
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        self._note(key)
+        return dict.get(self, key, default)
+
+    def setdefault(self, key, default=None):
+        self._note(key)
+        return dict.setdefault(self, key, default)
+
+    def pop(self, key, *default):
+        self._note(key)
+        return dict.pop(self, key, *default)
+
+
+def _evaluate_on_states(source: str, states: list[tuple[dict, int]], m: int) -> dict | None:
+    """Runs in a sandboxed child: load ``source``, check m finite floats on every state, and note
+    every name it reads that the state does not hold.
+
+    Returns None when all is well, or, when the map read absent names, a report
+    ``{"absent": [names], "state": i, "t": t, "failure": why the map then failed or None}``
+    (the parent writes the message: it knows the names, and is not bound by an error's length).
+    Any other failure raises, as before.
+    """
     fn = program.load(source, "terms", 2).fn
+    absent: dict[str, tuple[int, int]] = {}
+
+    def report(failure: str | None) -> dict:
+        state, t = next(iter(absent.values()))
+        return {"absent": list(absent), "state": state, "t": t, "failure": failure}
+
     for i, (state, t) in enumerate(states):
-        out = fn(dict(state), t)
+        try:
+            out = fn(_WatchedState(state, absent, (i, t)), t)
+        except Exception as e:
+            if absent:
+                return report(sandbox.describe(e))
+            raise
         values = _as_terms(out, m)
         if isinstance(values, str):
+            if absent:
+                return report(f"on recorded state {i} (t={t}): {values}")
             raise ValueError(f"on recorded state {i} (t={t}): {values}")
-    return None
+    return report(None) if absent else None
+
+
+def absent_names_error(report: dict, names: Sequence[str]) -> str:
+    """The check's message for a map that reads names the observation does not have."""
+    absent = ", ".join(repr(n) for n in report["absent"])
+    lines = [f"the feature map reads names the observation does not have: {absent} "
+             f"(first on recorded state {report['state']}, t={report['t']})",
+             "A name that is not in the state never holds a value: a term built on it would stay at its "
+             "default (or fail), whatever the system does."]
+    if report.get("failure"):
+        lines.append(f"The map then failed: {report['failure']}")
+    lines.append(f"The state's {len(names)} names are: {', '.join(names)}")
+    return "\n".join(lines)
 
 
 def _as_terms(out: Any, m: int) -> np.ndarray | str:
@@ -239,7 +422,8 @@ def _as_terms(out: Any, m: int) -> np.ndarray | str:
 
 def check_map(source: str, transitions: list[dict], m: int = TERMS,
               limits: sandbox.Limits = sandbox.Limits(time_s=VALIDATE_TIME_S)) -> str | None:
-    """None if ``source`` loads and returns m finite floats on every recorded state, else why not."""
+    """None if ``source`` loads, reads only names the states hold and returns m finite floats on
+    every recorded state (``transitions``: the map's own sample), else why not."""
     try:
         program.check(source, "terms", 2)
     except program.ProgramError as e:
@@ -248,6 +432,19 @@ def check_map(source: str, transitions: list[dict], m: int = TERMS,
     outcome = sandbox.run(_evaluate_on_states, source, states, m, limits=limits)
     if not outcome.ok:
         return f"the feature map failed on the recorded states: {outcome.error}"
+    if outcome.value:
+        return absent_names_error(outcome.value, list(transitions[0]["state"]))
+    return None
+
+
+def absent_names_problem(source: str, transitions: list[dict], m: int = TERMS,
+                         limits: sandbox.Limits = sandbox.Limits(time_s=VALIDATE_TIME_S)) -> str | None:
+    """The absent-name part of ``check_map`` alone (for stored champions): the message when
+    ``source`` reads names the states do not hold, else None (whatever else may be wrong)."""
+    states = [(tr["state"], tr["t"]) for tr in transitions]
+    outcome = sandbox.run(_evaluate_on_states, source, states, m, limits=limits)
+    if outcome.ok and outcome.value:
+        return absent_names_error(outcome.value, list(transitions[0]["state"]))
     return None
 
 
@@ -268,74 +465,59 @@ def _worker_env(task: str, options: tuple):
     return parallel.worker_cache(("env", task, options), lambda: make_env(task, dict(options)))
 
 
-def _worker_code(source: str):
-    def build():
-        program.check(source, "terms", 2)
-        return compile(source, "controller.py", "exec")
-    return parallel.worker_cache(("map", source), build)
-
-
-def _fresh_terms(source: str) -> Callable:
-    """The map loaded afresh, so module-level state never leaks between episodes."""
-    ns = program.namespace({})
-    exec(_worker_code(source), ns)
-    return ns["terms"]
-
-
-class _Deadline:
-    """Raise sandbox.TimeUp in this (main) thread after ``seconds``; a no-op off the main thread."""
-
-    def __init__(self, seconds: float | None):
-        self.seconds = seconds
-        self.armed = bool(seconds) and threading.current_thread() is threading.main_thread()
-
-    def _alarm(self, signum, frame):
-        raise sandbox.TimeUp(f"the rollout overran its time limit of {self.seconds:g} s")
-
-    def __enter__(self):
-        if self.armed:
-            self.previous = signal.signal(signal.SIGALRM, self._alarm)
-            signal.setitimer(signal.ITIMER_REAL, self.seconds)
-        return self
-
-    def __exit__(self, *exc):
-        if self.armed:
-            signal.setitimer(signal.ITIMER_REAL, 0)
-            signal.signal(signal.SIGALRM, self.previous)
-
-
 def play(task: str, options: tuple, source: str | None, m: int, rollout: ars.Rollout,
          time_limit_s: float | None = ROLLOUT_TIME_S) -> ars.Result:
-    """Play one episode of ``clip(W @ normalize(phi(o, t)))``; any failure ends it, with evidence."""
-    from c2c.envs.mujoco import to_vector
+    """Play one episode of ``clip(W @ normalize(phi(o, t)))`` in a fresh contained child.
+
+    Called in an executor worker (or the host), which keeps the env; the child
+    plays a copy of it and loads the map afresh, so module-level state never
+    leaks between episodes. Any failure ends the episode, with evidence.
+    """
     env = _worker_env(task, options)
+    limits = sandbox.Limits(time_s=time_limit_s or sandbox.DEFAULT_TIME_S)
+    outcome = sandbox.run(_play_child, env, source, m, rollout, limits=limits)
+    if not outcome.ok:
+        return ars.Result(0.0, 0, None, f"{outcome.status}: {outcome.error}", None)
+    r = outcome.value
+    stats = r["stats"] and ars.Stats(r["stats"]["n"], np.array(r["stats"]["mean"], dtype=np.float64),
+                                     np.array(r["stats"]["S"], dtype=np.float64),
+                                     np.array(r["stats"]["varied"], dtype=bool))
+    return ars.Result(r["ret"], r["steps"], stats, r["error"], r["displacement"])
+
+
+def _play_child(env, source: str | None, m: int, rollout: ars.Rollout) -> dict:
+    """Runs in the contained child: the episode, returned as JSON (floats round-trip exactly)."""
+    from c2c.envs.mujoco import to_vector
     low, high = env.action_space.low, env.action_space.high
     W, shift, scale = rollout.W, rollout.normalizer.shift, rollout.normalizer.scale
     rows: list[np.ndarray] = []
-    total, steps, error = 0.0, 0, None
+    total, steps, error, info = 0.0, 0, None, {}
     state, info = env.reset(seed=rollout.seed)
     try:
-        with _Deadline(time_limit_s):
-            terms = _fresh_terms(source) if source is not None else None
-            done = False
-            while not done:
-                if terms is None:
-                    x = to_vector(state)
-                else:
-                    x = _as_terms(terms(state, steps), m)
-                    if isinstance(x, str):
-                        raise ValueError(x)
-                if rollout.collect:
-                    rows.append(x)
-                action = np.minimum(np.maximum(W @ ((x - shift) / scale), low), high)
-                state, reward, terminated, truncated, info = env.step(action)
-                total += reward - rollout.reward_shift
-                steps += 1
-                done = terminated or truncated
+        terms = program.load(source, "terms", 2).fn if source is not None else None
+        done = False
+        while not done:
+            if terms is None:
+                x = to_vector(state)
+            else:
+                x = _as_terms(terms(state, steps), m)
+                if isinstance(x, str):
+                    raise ValueError(x)
+            if rollout.collect:
+                rows.append(x)
+            action = np.minimum(np.maximum(W @ ((x - shift) / scale), low), high)
+            state, reward, terminated, truncated, info = env.step(action)
+            total += reward - rollout.reward_shift
+            steps += 1
+            done = terminated or truncated
     except (Exception, sandbox.TimeUp) as e:
-        error = f"{type(e).__name__} at tick {steps}: {e}"
-    stats = ars.Stats.of(np.array(rows) if rows else np.zeros((0, W.shape[1]))) if rollout.collect else None
-    return ars.Result(float(total), steps, stats, error, info.get("x_displacement"))
+        error = sandbox.bound(f"{type(e).__name__} at tick {steps}: {sandbox.message_of(e)}")
+    stats = None
+    if rollout.collect:
+        st = ars.Stats.of(np.array(rows) if rows else np.zeros((0, W.shape[1])))
+        stats = {"n": st.n, "mean": st.mean.tolist(), "S": st.S.tolist(), "varied": st.varied.tolist()}
+    return {"ret": float(total), "steps": steps, "stats": stats, "error": error,
+            "displacement": info.get("x_displacement")}
 
 
 class Player:
@@ -351,8 +533,13 @@ class Player:
         return self.executor.map(play, [(*self.args, r, self.time_limit_s) for r in rollouts])
 
 
-def feature_count(task: str, source: str | None, m: int = TERMS) -> int:
-    return m if source is not None else len(make_env(task).names)
+def feature_count(task: str, source: str | None, m: int = TERMS, env_options: dict | None = None) -> int:
+    """m for a map, else the raw observation's size (which depends on the env version and options)."""
+    if source is not None:
+        return m
+    env = make_env(task, env_options)
+    env.close()
+    return len(env.names)
 
 
 def fit_map(task: str, source: str | None, config: ars.ARSConfig, executor=None, *, m: int = TERMS,
@@ -364,7 +551,7 @@ def fit_map(task: str, source: str | None, config: ars.ARSConfig, executor=None,
     env = make_env(task, env_options)
     actions = env.action_space.shape[0]
     env.close()
-    features = feature_count(task, source, m)
+    features = feature_count(task, source, m, env_options)
     bar = tqdm(total=config.iterations, desc=desc, unit="it", disable=not progress, leave=True)
 
     def tick(point):
@@ -417,14 +604,77 @@ def champion_dict(task: str, source: str | None, fit: ars.Fit, *, m: int, ars_co
             "validation": validation, "test": test, **extra}
 
 
-def load_champion(path: str | Path) -> dict:
+def load_champion(path: str | Path, env_version: str | None = None) -> dict:
+    """A stored champion, checked (``champion_problem``); ValueError says what is wrong.
+
+    ``env_version`` (``"v4"`` or ``"v5"``) replaces the env version the champion was stored with.
+    """
     path = Path(path)
     if path.is_dir():
         path = path / "champion.json"
-    data = json.loads(path.read_text(encoding="utf-8"))
-    if data.get("format") != CHAMPION_FORMAT:
-        raise ValueError(f"{path} is not a stored continuous champion (format {data.get('format')!r})")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except json.JSONDecodeError as e:
+        raise ValueError(f"{path} is not valid JSON ({e})") from None
+    if not isinstance(data, dict) or data.get("format") != CHAMPION_FORMAT:
+        found = data.get("format") if isinstance(data, dict) else type(data).__name__
+        raise ValueError(f"{path} is not a stored continuous champion (format {found!r}, "
+                         f"expected {CHAMPION_FORMAT!r})")
+    if env_version is not None:
+        options = {k: v for k, v in (data.get("env_options") or {}).items() if k != "version"}
+        data["env_options"] = options if env_version == "v5" else {**options, "version": env_version}
+    problem = champion_problem(data)
+    if problem:
+        raise ValueError(f"{path}: {problem}")
     return data
+
+
+def champion_problem(champion: dict) -> str | None:
+    """None if the champion can be played, else what is wrong: its task, env options, feature
+    kind, source and term count, the shape of W against the task's action count and the map's
+    term count (or the raw observation's size), the normalizer's length."""
+    from c2c.envs.mujoco import TASKS
+    task, options = champion.get("task"), champion.get("env_options") or {}
+    if task not in TASKS:
+        return f"unknown task {task!r} (the MuJoCo tasks are: {', '.join(TASKS)})"
+    if not isinstance(options, dict):
+        return f"env_options must be a JSON object, got {type(options).__name__}"
+    features, source, terms = champion.get("features"), champion.get("source"), champion.get("terms")
+    if features == "feature_map":
+        if not isinstance(source, str) or not source.strip():
+            return "a feature-map champion needs its map's source (a string)"
+        if not isinstance(terms, int) or isinstance(terms, bool) or terms < 1:
+            return f"a feature-map champion needs its term count (a positive integer), got {terms!r}"
+    elif features == "raw_observation":
+        if source is not None:
+            return "a raw-observation champion has no source (source must be null)"
+    else:
+        return f"features must be 'feature_map' or 'raw_observation', got {features!r}"
+    try:
+        env = make_env(task, options)
+    except (TypeError, ValueError) as e:
+        return f"its env options do not build {task}: {e}"
+    actions, size, version = env.action_space.shape[0], len(env.names), env.version
+    env.close()
+    width = terms if features == "feature_map" else size
+    what = f"{terms} terms" if features == "feature_map" else f"the {size} values of the raw observation"
+    try:
+        W = np.asarray(champion.get("W"), dtype=np.float64)
+    except (TypeError, ValueError):
+        return "W is not a matrix of numbers"
+    if W.shape != (actions, width):
+        return (f"W has shape {W.shape}, but {task} ({version}) has {actions} action(s) and this champion "
+                f"{what}: W must be {actions} x {width} (one row per action, one column per feature)")
+    if not np.isfinite(W).all():
+        return "W holds non-finite values"
+    norm = champion.get("normalizer")
+    if not isinstance(norm, dict) or not {"n", "mean", "S", "varied"} <= set(norm):
+        return "the normalizer must be an object with n, mean, S and varied"
+    for key in ("mean", "S", "varied"):
+        if not isinstance(norm[key], list) or len(norm[key]) != width:
+            length = len(norm[key]) if isinstance(norm[key], list) else type(norm[key]).__name__
+            return f"the normalizer's {key} has length {length}, but W has {width} columns"
+    return None
 
 
 def evaluate_champion(champion: dict, seeds: Sequence[int], executor=None) -> dict:
@@ -440,7 +690,7 @@ def evaluate_champion(champion: dict, seeds: Sequence[int], executor=None) -> di
 
 def program_error(source: str) -> str | None:
     try:
-        sandbox.load_contained(source, "terms", 2)
+        sandbox.trial(source, "terms", 2)
     except program.ProgramError as e:
         return str(e)
     return None
@@ -465,10 +715,15 @@ class Synthesis:
         c = self.config
         return Request.user(prompt, model=c.model, max_tokens=c.max_tokens, sample=sample)
 
-    def synthesize(self, record: RunRecord, prompt: str, transitions: list[dict]) -> list[dict]:
-        """Ask for every map (all L before stopping in manual mode); keep each source or error."""
+    def synthesize(self, record: RunRecord, samples: list[dict]) -> list[dict]:
+        """Ask for every map (all L before stopping in manual mode); keep each source or error.
+
+        ``samples`` (see ``map_samples``): map i is asked with ``samples[i]["prompt"]`` and checked
+        on the states of its own ``samples[i]["transitions"]``.
+        """
         maps, pending = [], []
         for sample in range(self.config.maps):
+            prompt, transitions = samples[sample]["prompt"], samples[sample]["transitions"]
             t0 = time.perf_counter()
             try:
                 cassette = self.llm.complete(self.request(prompt, sample))
@@ -480,7 +735,8 @@ class Synthesis:
             source, error = map_from_reply(cassette.response.text, transitions, self.config.terms)
             index = record.add_program(source, exchange=exchange, error=error,
                                        digest=program.Program(source).digest if source else None)
-            maps.append({"map": index, "sample": sample, "source": source, "error": error})
+            maps.append({"map": index, "sample": sample, "source": source, "error": error,
+                         "env_seed": samples[sample]["env_seed"], "action_seed": samples[sample]["action_seed"]})
             if error:
                 self.log(f"map {sample}: skipped: {error.splitlines()[0]}")
         if pending:
@@ -529,7 +785,8 @@ class Synthesis:
         c = self.config
         env = make_env(c.task, c.env_options)
         record = RunRecord.create(self.out / "run.json", kind="continuous",
-                                  protocol={**c.to_dict(), "env": env.protocol(), "mission": MISSION,
+                                  protocol={**c.to_dict(), "env": env.protocol(),
+                                            "mission": MISSION if c.prompt == "informative" else None,
                                             "llm_mode": self.llm.mode,
                                             "selection": "best validation median; report the median "
                                                          "refit's test median"},
@@ -537,11 +794,11 @@ class Synthesis:
         env.close()
         record.data["fits"] = []
         try:
-            transitions = random_transitions(c.task, c.random_steps, c.random_env_seed, c.random_action_seed,
-                                             c.env_options)
-            record.totals["env_steps"] += len(transitions)
-            prompt = build_prompt(c.task, transitions, c)
-            maps = self.synthesize(record, prompt, transitions)
+            samples = map_samples(c)
+            record.data["samples"] = [{"map": s["map"], "env_seed": s["env_seed"], "action_seed": s["action_seed"],
+                                       "steps": len(s["transitions"]), "shared": c.shared_sample} for s in samples]
+            record.totals["env_steps"] += sum(s["env_steps"] for s in samples)
+            maps = self.synthesize(record, samples)
             usable = [mp for mp in maps if mp["error"] is None]
             firsts = [self.fit(record, mp["source"], seed=c.fit_seed, purpose="fit", map_index=mp["map"],
                                test=False) for mp in usable]
@@ -594,7 +851,7 @@ class PendingMaps(PendingAnswer):
         super().__init__(first.key, first.prompt_path)
         keys = "\n".join(f"  {p.key}  prompt: {p.prompt_path}" for p in pending)
         self.args = (f"{len(pending)} feature-map prompt(s) need a manual answer:\n{keys}\n"
-                     "Store each reply with:  c2c llm answer KEY REPLY.txt\n"
+                     "Store each reply with:  c2c llm answer KEY REPLY.txt --answered-by NAME\n"
                      "then run the same command again: it continues from the recorded cassettes.",)
 
     def __str__(self) -> str:
@@ -623,6 +880,21 @@ def add_fit_arguments(p) -> None:
     p.add_argument("--address", default=None, help="Ray cluster address (with --executor ray)")
     p.add_argument("--llm", default=None, help="replay (default, or $C2C_LLM), record, rewrite, live, manual")
     p.add_argument("--model", default=DEFAULT_MODEL)
+    from c2c.llm import PROVIDERS
+    p.add_argument("--provider", choices=PROVIDERS, default=None,
+                   help="the LLM provider, part of every cassette key (default: $C2C_PROVIDER, else anthropic)")
+    p.add_argument("--base-url", default=None, metavar="URL",
+                   help="where live calls go, e.g. http://127.0.0.1:8000/v1 (default: $C2C_BASE_URL, else the "
+                        "provider's API); not part of the key, kept in provenance")
+    p.add_argument("--prompt", choices=tuple(prompts.CONTINUOUS_PROMPTS), default=PROMPT,
+                   help="the feature-map prompt: 'paper' (default: the paper's information and no more) or "
+                        "'informative' (c2c's richer prompt: mission, actuators and bounds, time step, cap, "
+                        "how the terms are standardised and clipped)")
+    p.add_argument("--shared-sample", action="store_true",
+                   help="show every map the same random transitions (the reference code) instead of a fresh "
+                        "sample per map (the paper)")
+    p.add_argument("--env-version", choices=ENV_VERSIONS, default="v5",
+                   help="Gymnasium's v5 ids (default) or v4, the ids the paper ran")
     p.add_argument("--no-baseline", action="store_true", help="skip the raw-observation ARS baseline")
     p.add_argument("--out", default=None, help="run folder (default runs/TASK-continuous)")
     p.add_argument("--quiet", action="store_true", help="no progress bars")
@@ -633,7 +905,9 @@ def run_fit_cli(args) -> int:
 
     from c2c.llm import CassetteMiss
     config = Config(task=args.task, maps=args.maps, model=args.model, baseline=not args.no_baseline,
-                    ars=ars.ARSConfig.for_budget(args.budget))
+                    ars=ars.ARSConfig.for_budget(args.budget), prompt=getattr(args, "prompt", PROMPT),
+                    shared_sample=getattr(args, "shared_sample", False),
+                    env_options=env_version_options(getattr(args, "env_version", "v5")))
     out = Path(args.out or f"runs/{args.task}-continuous")
     llm = LLM(args.llm)
     executor = parallel.make_executor(args.executor, args.workers, args.address)
@@ -681,15 +955,30 @@ def add_eval_arguments(p) -> None:
     p.add_argument("--workers", type=int, default=None)
     p.add_argument("--executor", choices=parallel.EXECUTORS, default="process")
     p.add_argument("--address", default=None)
+    p.add_argument("--env-version", choices=ENV_VERSIONS, default=None,
+                   help="play on Gymnasium's v5 or v4 ids (default: the version the champion was fitted on)")
+
+
+def env_version_options(version: str | None) -> dict:
+    """The env options that select ``version`` (v5, the default, adds none: old protocols stay as they were)."""
+    return {} if version in (None, "v5") else {"version": version}
 
 
 def run_eval_cli(args) -> int:
+    """Play a stored champion on the seeds; exit 2 for a champion that cannot be played, 1 when
+    an episode failed (no median is reported when every one did)."""
     import sys
     try:
-        champion = load_champion(args.champion)
+        champion = load_champion(args.champion, env_version=getattr(args, "env_version", None))
     except (OSError, ValueError) as e:
         print(f"c2c eval-fit: {e}", file=sys.stderr)
         return 2
+    if champion["source"] is not None:       # no silent zeros: a map fitted on other names is refused
+        states = random_transitions(champion["task"], 24, env_options=champion.get("env_options"))
+        problem = absent_names_problem(champion["source"], states, champion["terms"])
+        if problem:
+            print(f"c2c eval-fit: {args.champion}: {problem}", file=sys.stderr)
+            return 2
     executor = parallel.make_executor(args.executor, args.workers, args.address)
     try:
         result = evaluate_champion(champion, args.seeds, executor)
@@ -699,6 +988,11 @@ def run_eval_cli(args) -> int:
     finally:
         executor.close()
     print(eval_table(champion, result))
+    failed = [e for e in result["errors"] if e]
+    if failed:
+        print(f"c2c eval-fit: {len(failed)} of {len(result['errors'])} episodes failed; the first: {failed[0]}",
+              file=sys.stderr)
+        return 1
     return 0
 
 
@@ -709,7 +1003,15 @@ def eval_table(champion: dict, result: dict) -> str:
                              result["errors"]):
         disp = f"{d:.2f}" if d is not None else "-"
         lines.append(f"{s:>6} {r:>10.2f} {n:>6} {disp:>13}  {e or ''}")
+    failed = [e for e in result["errors"] if e]
+    if failed and len(failed) == len(result["errors"]):
+        lines.append(f"every episode failed ({len(failed)} of {len(failed)}): no median return. "
+                     f"The first error: {failed[0]}")
+        return "\n".join(lines)
     lines.append(f"median return {result['median_return']:.2f}"
                  + (f", median displacement {result['median_displacement']:.2f} m, median mean velocity "
                     f"{result['median_velocity']:.3f} m/s" if "median_displacement" in result else ""))
+    if failed:
+        lines.append(f"{len(failed)} of {len(result['errors'])} episodes failed: their returns stop at the "
+                     f"failure and count in the median. The first error: {failed[0]}")
     return "\n".join(lines)

@@ -99,8 +99,8 @@ class Revision:
         if self.facts.fallback not in self.actions:
             raise ValueError(f"fallback {self.facts.fallback!r} is not an action of {config.game}: {self.actions}")
         cap = episode_cap(self.env)
-        self.limits = sandbox.Limits(time_s=config.time_limit_s or 30.0 + 0.005 * (cap or 20000),
-                                     memory_mb=config.memory_mb)
+        self.limits = (sandbox.Limits(time_s=config.time_limit_s, memory_mb=config.memory_mb)
+                       if config.time_limit_s else sandbox.Limits.for_cap(cap, memory_mb=config.memory_mb))
 
     # -- one episode, memoised -------------------------------------------------------
     def play(self, source: str) -> dict:
@@ -128,8 +128,8 @@ class Revision:
         """The program of ``reply`` if it extracts, passes the check and survives one call."""
         try:
             source = extract_code(reply, "policy")
-            sandbox.load_contained(source, "policy", sample_args=(sample_state,),
-                                   limits=sandbox.Limits(time_s=10.0, memory_mb=self.config.memory_mb))
+            sandbox.trial(source, "policy", sample_args=(sample_state,),
+                          limits=sandbox.Limits(time_s=10.0, memory_mb=self.config.memory_mb))
         except ProgramError as e:
             return None, str(e)
         return source, None

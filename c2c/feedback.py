@@ -128,7 +128,9 @@ def episode_feedback(ep: dict, *, number: int, champion: dict | None, player: st
         lines.append("No errors: every tick your policy returned a valid action.")
     if champion is not None and champion["episode"] != number - 1:
         best = champion["score"]
-        if (ep["score"], ep["ticks"]) < (best, champion["ticks"]):
+        worse = best is not None and (ep["score"] is None
+                                      or (ep["score"], ep["ticks"] or 0) < (best, champion["ticks"] or 0))
+        if worse:
             lines.append(f"REGRESSION: this is worse than the best controller so far (episode "
                          f"{champion['episode'] + 1}: score {_fmt(best)}, {champion['ticks']} ticks).")
     rows = ep.get("last") or []

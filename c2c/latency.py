@@ -9,8 +9,9 @@ states. The object API is included: a champion builds ``objects(state)`` itself.
 Rows measured side by side, in one process:
 
 - every recorded discrete champion (``fixtures/runs/*/run.json``): the episode
-  that yields the states is played in the sandbox; the program is then loaded
-  with :func:`c2c.sandbox.load_contained` and timed here;
+  that yields the states is played in the sandbox, and the program is timed on
+  them in a contained child of its own (:func:`timed_contained`): LLM-written
+  code never runs in this process;
 - every stored continuous champion (``clip(W @ normalize(phi(o, t)))``, or the
   raw-observation linear baseline) on the states of one test episode;
 - Stable-Baselines3 PPO policies with UNTRAINED weights (the forward pass costs
@@ -21,7 +22,7 @@ Rows measured side by side, in one process:
   manual cassettes record none, and then the paper's 1.29 s is shown, labelled
   as the paper's;
 - with ``--python PATH`` (repeatable): the pure-Python part again, timed the same
-  way in a child process of another CPython on the same states: each discrete
+  way under another CPython on the same states (its own contained children): each discrete
   champion's ``policy(state)`` and each feature map's ``phi(o, t)`` (that child
   imports only the standard library and c2c's stdlib-only modules, so numpy need
   not be installed for that interpreter). How CPython itself was built (PGO/LTO
@@ -96,10 +97,14 @@ def summarize(per_state_ns: Sequence[float]) -> dict:
 
 def measure(name: str, policy: Callable[[Any], Any], states: Sequence[Any], repeats: int = DEFAULT_REPEATS,
             *, kind: str = "controller", note: str = "", clock: Callable[[], int] = time.perf_counter_ns) -> dict:
-    """One measured row of the table."""
-    per_state = time_per_state(policy, states, repeats, clock)
-    return {"name": name, "kind": kind, "source": "measured", "states": len(states), "repeats": repeats,
-            **summarize(per_state), "note": note}
+    """One measured row of the table, timed here (trusted code only: PPO networks)."""
+    return row(name, time_per_state(policy, states, repeats, clock), repeats, kind=kind, note=note)
+
+
+def row(name: str, per_state_ns: Sequence[float], repeats: int, *, kind: str = "controller", note: str = "") -> dict:
+    """One measured row from its per-state medians."""
+    return {"name": name, "kind": kind, "source": "measured", "states": len(per_state_ns), "repeats": repeats,
+            **summarize(per_state_ns), "note": note}
 
 
 def skipped(name: str, kind: str, why: str) -> dict:
@@ -139,7 +144,7 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
     p = rec["protocol"]
     source = rec.programs[rec["champion"]["program"]]["source"]
     env = make(p["game"], **p["env_options"])
-    limits = sandbox.Limits(time_s=30.0 + 0.005 * (episode_cap(env) or 20000))
+    limits = sandbox.Limits.for_cap(episode_cap(env))
     ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits,
                         keep_states=states)
     if ep["stopped"]:
@@ -148,10 +153,30 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
             "score": ep["score"], "ticks": ep["ticks"]}
 
 
-def load_policy(source: str, sample_state: dict) -> Callable[[dict], Any]:
-    """The champion's ``policy`` loaded through the sandbox's checks (module code runs contained first)."""
+TIMING_LIMIT_S = 600.0        # one program's timings, in its contained child
+
+
+def _time_program(source: str, entry: str, args: list, repeats: int) -> list[float]:
+    """Runs in a contained child: load the program, time it on every argument tuple."""
+    from c2c import program
+    fn = program.load(source, entry).fn
+    if entry == "policy":
+        return time_per_state(fn, [a[0] for a in args], repeats)
+    return time_per_state(lambda a: fn(a[0], a[1]), args, repeats)
+
+
+def timed_contained(target: Callable[..., list], *args: Any) -> list[float]:
+    """Per-state medians measured by ``target(*args)`` in a contained child (the program runs there only)."""
     from c2c import sandbox
-    return sandbox.load_contained(source, "policy", sample_args=(sample_state,)).fn
+    outcome = sandbox.run(target, *args, limits=sandbox.Limits(time_s=TIMING_LIMIT_S))
+    if not outcome.ok:
+        raise RuntimeError(f"the program could not be timed in its contained child: {outcome.error}")
+    return outcome.value
+
+
+def time_program(source: str, entry: str, args: Sequence[Sequence], repeats: int = DEFAULT_REPEATS) -> list[float]:
+    """``source``'s ``entry`` timed on each argument tuple, in a contained child."""
+    return timed_contained(_time_program, source, entry, [list(a) for a in args], repeats)
 
 
 # ----------------------------------------------------------------------------- continuous champions
@@ -178,21 +203,26 @@ def continuous_champions(root: Path = CONTINUOUS, runs: Path = RUNS) -> list[Pat
     return found
 
 
-def _continuous_episode(champion: dict, seed: int, states: int) -> list:
-    """Runs in a sandboxed child: one episode of the stored champion, ``states`` (state, t) pairs kept."""
+def _loaded_terms(champion: dict):
     from c2c import program
-    from c2c.continuous import make_env
-    terms = program.load(champion["source"], "terms", 2).fn if champion["source"] is not None else None
-    policy = linear_policy(champion, terms)
-    env = make_env(champion["task"], champion.get("env_options"))
+    return program.load(champion["source"], "terms", 2).fn if champion["source"] is not None else None
+
+
+def _continuous_episode(champion: dict, env, seed: int, states: int) -> list:
+    """Runs in a contained child: one episode of the stored champion, ``states`` (state, t) pairs kept."""
+    policy = linear_policy(champion, _loaded_terms(champion), env)
     state, _ = env.reset(seed=seed)
     visited, t, done = [], 0, False
     while not done:
         visited.append([state, t])
         state, _, terminated, truncated, _ = env.step(policy((state, t)))
         t, done = t + 1, terminated or truncated
-    env.close()
     return evenly(visited, states)
+
+
+def _time_linear(champion: dict, env, states: list, repeats: int) -> list[float]:
+    """Runs in a contained child: the whole decision ``clip(W @ normalize(phi(o, t)))`` timed on ``states``."""
+    return time_per_state(linear_policy(champion, _loaded_terms(champion), env), states, repeats)
 
 
 def evenly(items: list, n: int) -> list:
@@ -202,18 +232,15 @@ def evenly(items: list, n: int) -> list:
     return [items[i * len(items) // n] for i in range(n)]
 
 
-def linear_policy(champion: dict, terms: Callable | None) -> Callable[[tuple], Any]:
+def linear_policy(champion: dict, terms: Callable | None, env) -> Callable[[tuple], Any]:
     """``(state, t) -> clip(W @ normalize(phi(state, t)), low, high)``; ``terms`` None: phi is the raw observation."""
     import numpy as np
     from c2c import ars
-    from c2c.continuous import make_env
     from c2c.envs.mujoco import to_vector
     W = np.asarray(champion["W"], dtype=np.float64)
     frozen = ars.Normalizer.from_dict(champion["normalizer"]).frozen()
     shift, scale = frozen.shift, frozen.scale
-    env = make_env(champion["task"], champion.get("env_options"))
     low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
-    env.close()
 
     def policy(item):
         state, t = item
@@ -223,21 +250,24 @@ def linear_policy(champion: dict, terms: Callable | None) -> Callable[[tuple], A
 
 
 def continuous_champion(path: str | Path, states: int = DEFAULT_STATES) -> dict:
-    """A stored champion, its policy (loaded through the sandbox) and the states of its first test episode."""
+    """A stored champion, its env and the states of its first test episode (played in the sandbox)."""
     from c2c import sandbox
-    from c2c.continuous import TEST_SEEDS, load_champion
+    from c2c.continuous import TEST_SEEDS, load_champion, make_env
     champion = load_champion(path)
     seed = (champion.get("test") or {}).get("seeds", TEST_SEEDS)[0]
-    outcome = sandbox.run(_continuous_episode, champion, seed, states, limits=sandbox.Limits(time_s=120.0))
+    env = make_env(champion["task"], champion.get("env_options"))
+    outcome = sandbox.run(_continuous_episode, champion, env, seed, states, limits=sandbox.Limits(time_s=120.0))
     if not outcome.ok:
         raise RuntimeError(f"{path}: the champion's episode failed: {outcome.error}")
     visited = [(s, t) for s, t in outcome.value]
-    terms = None
-    if champion["source"] is not None:
-        terms = sandbox.load_contained(champion["source"], "terms", 2, sample_args=visited[0]).fn
     kind = "feature map" if champion["source"] is not None else "raw-observation linear"
     return {"task": champion["task"], "file": str(path), "kind": kind, "label": champion.get("label", ""),
-            "source": champion["source"], "policy": linear_policy(champion, terms), "states": visited}
+            "source": champion["source"], "champion": champion, "env": env, "states": visited}
+
+
+def time_champion(ch: dict, repeats: int = DEFAULT_REPEATS) -> list[float]:
+    """The stored champion's whole decision timed on its states, in a contained child."""
+    return timed_contained(_time_linear, ch["champion"], ch["env"], ch["states"], repeats)
 
 
 # ----------------------------------------------------------------------------- PPO
@@ -353,7 +383,7 @@ def python_rows(python: str, programs: Sequence[dict], repeats: int = DEFAULT_RE
     """``programs`` (see :func:`child_programs`) timed by the same protocol in a child process of ``python``.
 
     The child imports only the standard library and c2c's stdlib-only modules; each
-    program is checked and loaded through ``sandbox.load_contained`` there, as here.
+    program is checked and timed there in a contained child of its own, as here.
     Rows are skipped, saying why, if ``python`` cannot run the child.
     """
     def all_skipped(why: str) -> list[dict]:
@@ -381,16 +411,12 @@ def python_rows(python: str, programs: Sequence[dict], repeats: int = DEFAULT_RE
 
 def _time_in_child() -> None:
     """The child's side of :func:`python_rows`: programs as JSON on stdin, per-state medians as JSON on stdout."""
-    from c2c import sandbox
+    from c2c import program
     job = json.load(sys.stdin)
     per_state = []
     for p in job["programs"]:
-        args = [tuple(a) for a in p["args"]]
-        fn = sandbox.load_contained(p["source"], p["entry"], sample_args=args[0]).fn
-        if p["entry"] == "policy":
-            per_state.append(time_per_state(fn, [a[0] for a in args], job["repeats"]))
-        else:
-            per_state.append(time_per_state(lambda a: fn(a[0], a[1]), args, job["repeats"]))
+        program.check(p["source"], p["entry"], 1 if p["entry"] == "policy" else 2)
+        per_state.append(time_program(p["source"], p["entry"], p["args"], job["repeats"]))
     json.dump({**this_interpreter(), "per_state_ns": per_state}, sys.stdout)
 
 
@@ -426,16 +452,16 @@ def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bo
         log(f"playing the champion of {path} to collect its states")
         ch = discrete_champion(path, states)
         played_discrete.append(ch)
-        policy = load_policy(ch["source"], ch["states"][0])
-        rows.append(measure(f"{ch['game']} champion policy(state)", policy, ch["states"], repeats,
-                            note=f"{ch['run']}; object API included; episode score {ch['score']}, "
-                                 f"{ch['ticks']} ticks"))
+        per_state = time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats)
+        rows.append(row(f"{ch['game']} champion policy(state)", per_state, repeats,
+                        note=f"{ch['run']}; object API included; timed in a contained child; "
+                             f"episode score {ch['score']}, {ch['ticks']} ticks"))
     for path in continuous_champions(continuous, runs):
         log(f"playing the stored continuous champion {path}")
         ch = continuous_champion(path, states)
         played_continuous.append(ch)
-        rows.append(measure(f"{ch['task']} {ch['kind']} clip(W @ normalize(phi(o, t)))", ch["policy"],
-                            ch["states"], repeats, note=f"{ch['file']}; {ch['label']}"))
+        rows.append(row(f"{ch['task']} {ch['kind']} clip(W @ normalize(phi(o, t)))", time_champion(ch, repeats),
+                        repeats, note=f"{ch['file']}; {ch['label']}; timed in a contained child"))
         if mujoco_states is None and ch["task"] == "halfcheetah":
             mujoco_states = [s for s, _ in ch["states"]]
     if ppo:

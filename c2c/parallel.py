@@ -6,8 +6,9 @@ refit's accepted constants) is identical for any executor and any number of
 workers. Work is shipped as plain picklable arguments; each worker keeps its
 own environments in :func:`worker_cache`.
 
-Pool workers run untrusted programs (feature maps, refitted controllers), so
-each worker caps its own memory and recursion at start, like the sandbox.
+Workers never run untrusted code themselves: a task that plays a program
+(a feature map, a refitted controller) forks a fresh contained child for it
+(:func:`c2c.sandbox.run`), whichever executor runs the task.
 """
 from __future__ import annotations
 
@@ -36,18 +37,6 @@ def _star(args: tuple) -> Any:
     return fn(*a)
 
 
-def _init_worker(memory_mb: int | None) -> None:
-    import resource
-    import sys
-
-    from c2c import sandbox
-    sys.setrecursionlimit(sandbox.DEFAULT_RECURSION)
-    vm = sandbox._vm_bytes()
-    if memory_mb and vm:
-        _, hard = resource.getrlimit(resource.RLIMIT_AS)
-        resource.setrlimit(resource.RLIMIT_AS, (vm + memory_mb * 1024 * 1024, hard))
-
-
 class SerialExecutor:
     kind, workers = "serial", 1
 
@@ -69,9 +58,9 @@ class ProcessExecutor(SerialExecutor):
 
     kind = "process"
 
-    def __init__(self, workers: int | None = None, memory_mb: int | None = 2048):
+    def __init__(self, workers: int | None = None):
         self.workers = workers or default_workers()
-        self._pool = mp.get_context("fork").Pool(self.workers, initializer=_init_worker, initargs=(memory_mb,))
+        self._pool = mp.get_context("fork").Pool(self.workers)
 
     def map(self, fn: Callable, items: Iterable[Sequence]) -> list:
         items = list(items)

@@ -36,7 +36,7 @@ from __future__ import annotations
 
 import ast
 import math
-import signal
+import time
 from dataclasses import dataclass, field
 from typing import Sequence
 
@@ -180,61 +180,51 @@ def format_moved(moved: list[dict]) -> str:
 
 # --- one rollout -------------------------------------------------------------------------
 
-class _Deadline:
-    """SIGALRM raising :class:`c2c.sandbox.TimeUp` after ``seconds``; restores what was there."""
-
-    def __init__(self, seconds: float):
-        self.seconds = seconds
-
-    def _alarm(self, signum, frame):
-        from c2c.sandbox import TimeUp
-        raise TimeUp(f"rollout time limit of {self.seconds:g} s reached")
-
-    def __enter__(self):
-        self._old = signal.signal(signal.SIGALRM, self._alarm)
-        signal.setitimer(signal.ITIMER_REAL, self.seconds, 1.0)
-        return self
-
-    def __exit__(self, *exc):
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, self._old)
-
-
 def _env(variant: str | None, cap: int):
     from c2c.envs import make
     return worker_cache(("refit-flappy", variant, cap), lambda: make("flappy", variant=variant, max_ticks=cap))
 
 
 def survival(source: str, variant: str | None, cap: int = MAX_TICKS, time_s: float = ROLLOUT_TIME_S) -> dict:
-    """Play one Flappy episode of ``source`` on ``variant``; the objective is ``ticks``.
+    """Play one Flappy episode of ``source`` on ``variant`` in a fresh contained child; the objective is ``ticks``.
 
-    Runs in an executor worker. A policy that raises or returns a non-action
-    plays :data:`FALLBACK` (counted). A program that does not load, or a rollout
-    stopped by the time or memory limit, scores ``ticks`` = 0 with the reason in
-    ``error`` (``env_steps`` still counts what was played).
+    Called in an executor worker (or the host): the worker keeps the env, the
+    child plays a copy of it. A policy that raises or returns a non-action
+    plays :data:`FALLBACK` (counted). A program that does not load, or a
+    rollout stopped by the time or memory limit or killed, scores ``ticks`` = 0
+    with the reason in ``error`` (``env_steps`` counts what was played, when known).
     """
+    from c2c import sandbox
+    outcome = sandbox.run(_survive, source, _env(variant, cap), limits=sandbox.Limits(time_s=time_s))
+    if outcome.ok:
+        return outcome.value
+    return {"ticks": 0, "env_steps": 0, "end": outcome.status, "fallbacks": 0, "error": outcome.error}
+
+
+def _survive(source: str, env) -> dict:
+    """Runs in the contained child."""
     from c2c import program
-    from c2c.sandbox import TimeUp
-    env = _env(variant, cap)
+    from c2c.sandbox import WATCH, TimeUp, describe
     steps = fallbacks = 0
     end = error = None
     try:
-        with _Deadline(time_s):
-            policy = program.load(source)
-            state, _ = env.reset()
-            while True:
-                try:
-                    action = policy(state)
-                except Exception:
-                    action = None
-                if type(action) is not str or action not in ("flap", "noop"):
-                    action = FALLBACK
-                    fallbacks += 1
-                state, _, terminated, truncated, info = env.step(action)
-                steps += 1
-                if terminated or truncated:
-                    end = info["end"]
-                    break
+        policy = program.load(source)
+        state, _ = env.reset()
+        while True:
+            WATCH.since = time.monotonic()
+            try:
+                action = policy(state)
+            except Exception:
+                action = None
+            WATCH.since = 0.0
+            if type(action) is not str or action not in ("flap", "noop"):
+                action = FALLBACK
+                fallbacks += 1
+            state, _, terminated, truncated, info = env.step(action)
+            steps += 1
+            if terminated or truncated:
+                end = info["end"]
+                break
     except program.ProgramError as e:
         end, error = "rejected", str(e)
     except TimeUp as e:
@@ -242,7 +232,7 @@ def survival(source: str, variant: str | None, cap: int = MAX_TICKS, time_s: flo
     except MemoryError:
         end, error = "memory", f"memory limit reached at tick {steps}"
     except RecursionError as e:   # module-level code recursing while loading
-        end, error = "error", f"RecursionError: {e}"
+        end, error = "error", describe(e)
     ok = error is None
     return {"ticks": steps if ok else 0, "env_steps": steps, "end": end, "fallbacks": fallbacks, "error": error}
 

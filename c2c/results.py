@@ -7,7 +7,11 @@ Read at run time from the fixtures (nothing here is a pasted c2c number):
   run's totals; tokens are flagged when estimated (manual cassettes);
 - the Flappy Bird transfer study (``fixtures/transfer/flappy.json``);
 - each stored continuous champion: its test median return, displacement, speed
-  and the env steps its fit used.
+  and the env steps its fit used;
+- for each run, the model asked beside the one that answered (from the run's
+  exchanges, else its cassettes' provenance: ``answered_by`` for a manual
+  answer, the API's model for a recording; "unknown (manual)" for manual
+  cassettes stored before ``answered_by`` was kept).
 
 The paper's figures (reference-facts sections 1, 3, 4) are constants below and
 are always labelled ``paper``. ``reevaluate=True`` plays every champion again
@@ -73,7 +77,8 @@ def discrete_row(path: str | Path, reevaluate: bool = False) -> dict:
     row = {"game": game, "run": str(rec.path), "status": rec["status"], "episodes": len(rec.episodes),
            "total_calls": t["calls"], "total_tokens": t["input_tokens"] + t["output_tokens"],
            "total_env_steps": t["env_steps"], "tokens_estimated": bool(t["tokens_estimated"]),
-           "champion": None, "fresh": None, "paper": PAPER_EFFORT.get(game), "paper_atari": PAPER_ATARI.get(game)}
+           "champion": None, "fresh": None, "paper": PAPER_EFFORT.get(game), "paper_atari": PAPER_ATARI.get(game),
+           **models(rec)}
     if ch:
         before = rec["exchanges"][:ch["calls"]]
         row["champion"] = {"episode": ch["episode"] + 1, "score": ch["score"], "ticks": ch["ticks"],
@@ -86,6 +91,41 @@ def discrete_row(path: str | Path, reevaluate: bool = False) -> dict:
     return row
 
 
+def models(rec, store=None) -> dict:
+    """The model a run asked for and who answered its calls: {"model": ..., "answered_by": {name: calls}}."""
+    from c2c.llm import CassetteError, CassetteStore
+    from c2c.runs import answered_by
+    store = store if store is not None else CassetteStore()
+    asked: dict[str, int] = {}
+    answered: dict[str, int] = {}
+    for e in rec["exchanges"]:
+        name = e.get("answered_by")
+        model = e.get("model")
+        if name is None or model is None:
+            try:
+                c = store.get(e["key"])
+            except CassetteError:
+                c = None
+            if c is not None:
+                name, model = name or answered_by(c), model or c.request.model
+            else:
+                name = name or ("unknown (manual)" if e.get("source") == "manual" else "unknown (no cassette)")
+        model = model or rec["protocol"].get("model") or "?"
+        asked[model] = asked.get(model, 0) + 1
+        answered[name] = answered.get(name, 0) + 1
+    if not asked and rec["protocol"].get("model"):
+        asked[rec["protocol"]["model"]] = 0
+    return {"model": ", ".join(asked) or "?", "answered_by": answered}
+
+
+def _answered(counts: dict) -> str:
+    if not counts:
+        return "- (no calls)"
+    if len(counts) == 1:
+        return next(iter(counts))
+    return ", ".join(f"{name} ({n} calls)" for name, n in counts.items())
+
+
 def replay_champion(rec) -> dict:
     """One episode of the run's champion, played again in the sandbox with the run's protocol."""
     from c2c import sandbox
@@ -95,7 +135,7 @@ def replay_champion(rec) -> dict:
     p = rec["protocol"]
     source = rec.programs[rec["champion"]["program"]]["source"]
     env = make(p["game"], **p["env_options"])
-    limits = sandbox.Limits(time_s=30.0 + 0.005 * (episode_cap(env) or 20000))
+    limits = sandbox.Limits.for_cap(episode_cap(env))
     ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits)
     return {"score": ep["score"], "ticks": ep["ticks"], "fallbacks": ep["fallbacks"],
             "stopped": (ep["stopped"] or {}).get("message")}
@@ -153,6 +193,17 @@ def continuous_row(path: str | Path, reevaluate: bool = False) -> dict:
            "displacement": test.get("median_displacement"), "velocity": test.get("median_velocity"),
            "fit_env_steps": ch.get("fit_env_steps"), "run_env_steps": ch.get("run_env_steps"),
            "fresh": None}
+    run = next((r for r in (Path(ch["run"]), ROOT / ch["run"]) if r.is_file()), None) if ch.get("run") else None
+    if run is not None:                      # the run that synthesized the map: who answered it
+        from c2c.runs import RunRecord, RunRecordError
+        try:
+            rec = RunRecord.load(run)
+            row.update(models(rec), run=str(run))
+            # runs made before the prompt option existed used the informative prompt
+            if ch["features"] == "feature_map":
+                row["prompt"] = rec["protocol"].get("prompt", "informative")
+        except RunRecordError:
+            pass
     if ch["features"] == "feature_map":      # the paper's figures are for its LLM feature maps
         row.update(paper=PAPER_MUJOCO.get(ch["task"]), paper_env_steps=PAPER_MUJOCO_STEPS.get(ch["task"]))
     else:
@@ -252,15 +303,34 @@ def continuous_table(result: dict) -> str:
                 f"{_n(r['paper'], ',.2f'):>9} {_n(r['paper_env_steps']):>11}")
         if fresh:
             line += f" {_n((r['fresh'] or {}).get('test_median'), ',.2f'):>9}"
-        lines.append(line + f"  {r['label']}")
+        prompt = r.get("prompt")
+        lines.append(line + f"  {r['label']}" + (f" [{prompt} prompt]" if prompt and prompt != "paper" else ""))
     if any(r["task"] == "halfcheetah" for r in rows):
         lines.append(f"paper HalfCheetah: {PAPER_MUJOCO['halfcheetah']:,.2f} ({PAPER_HALFCHEETAH})")
     return "\n".join(lines)
 
 
+def models_table(result: dict) -> str:
+    """Each run's model beside who answered its calls, so no run is compared without knowing it."""
+    lines = ["Who answered: the model each run asked for, beside the one that wrote its replies",
+             f"{'run':<16} {'model asked':<20} {'answered by':<24} run record"]
+    seen = set()
+    for r in result["discrete"] + result["continuous"]:
+        if "answered_by" not in r or r.get("run") in seen:
+            continue
+        seen.add(r.get("run"))
+        run = Path(r["run"])
+        shown = run.relative_to(ROOT) if run.is_absolute() and run.is_relative_to(ROOT) else run
+        lines.append(f"{r.get('game') or r.get('task'):<16} {r['model']:<20} {_answered(r['answered_by']):<24} "
+                     f"{shown}")
+    lines.append("unknown (manual): answered through the manual backend before c2c kept who answered "
+                 "(README, 'About the shipped cassettes')")
+    return "\n".join(lines)
+
+
 def table(result: dict) -> str:
     return "\n\n".join([discrete_table(result), atari_table(result), transfer_table(result),
-                        continuous_table(result)])
+                        continuous_table(result), models_table(result)])
 
 
 # ----------------------------------------------------------------------------- command

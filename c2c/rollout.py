@@ -11,13 +11,12 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any, Callable
+from typing import Any, Callable, TypedDict
 
 from c2c import sandbox
 
-RECORD_VERSION = 2             # bump when the episode record changes: memoised episodes are keyed by it
+RECORD_VERSION = 3             # bump when the episode record changes: memoised episodes are keyed by it
 LAST_TRANSITIONS = 40          # rows kept for the feedback table (reference-facts section 4)
-SLOW_DECISION_S = 1.0          # a single decision slower than this ends the episode
 
 
 def copy_state(state: dict) -> dict:
@@ -31,27 +30,83 @@ def copy_state(state: dict) -> dict:
     return out
 
 
+MAX_DISTINCT_ERRORS = 5        # distinct failure messages kept in full per episode; the rest are counted
+
+
 class _Errors:
-    """Distinct failure messages with their first tick and count."""
+    """Distinct failure messages with their first tick and count, bounded in number and size."""
 
     def __init__(self):
         self.by_message: dict[str, dict] = {}
+        self.more: dict | None = None
 
     def add(self, tick: int, kind: str, message: str) -> None:
         e = self.by_message.get(message)
-        if e is None:
-            self.by_message[message] = {"kind": kind, "message": message, "first_tick": tick, "count": 1}
-        else:
+        if e is not None:
             e["count"] += 1
+        elif len(self.by_message) < MAX_DISTINCT_ERRORS:
+            self.by_message[message] = {"kind": kind, "message": sandbox.bound(message), "first_tick": tick,
+                                        "count": 1}
+        elif self.more is None:
+            self.more = {"kind": "more", "message": None, "first_tick": tick, "count": 1, "distinct": {message}}
+        else:
+            self.more["count"] += 1
+            if len(self.more["distinct"]) < 10_000:
+                self.more["distinct"].add(message)
 
     def to_list(self) -> list[dict]:
-        return list(self.by_message.values())
+        out = list(self.by_message.values())
+        if self.more is not None:
+            n = len(self.more["distinct"])
+            out.append({"kind": "more", "first_tick": self.more["first_tick"], "count": self.more["count"],
+                        "message": f"{n}{'+' if n >= 10_000 else ''} other distinct message(s), not shown"})
+        return out
+
+
+class EpisodeRecord(TypedDict):
+    """What one episode leaves: the JSON-able record every loop reads (see :func:`episode`)."""
+
+    seed: int | None
+    score: float | None
+    ticks: int | None
+    env_steps: int | None
+    terminated: bool
+    truncated: bool
+    won: bool
+    lost: bool
+    end: str | None
+    errors: list[dict]
+    fallbacks: int | None
+    stopped: dict | None           # {"kind", "message"} when the runner or the sandbox ended it
+    last: list[dict]
+    states: list[dict]
+    wall_s: float
+
+
+def episode(*, seed: int | None, stopped: dict | None = None, score: float | None = None,
+            total_return: float | None = None, ticks: int | None = None, terminated: bool = False,
+            truncated: bool = False, won: bool = False, lost: bool = False, end: str | None = None,
+            errors: list[dict] | None = None, fallbacks: int | None = None, last: list[dict] | None = None,
+            states: list[dict] | None = None, wall_s: float = 0.0) -> EpisodeRecord:
+    """The one constructor of an episode record (``return`` is a keyword in Python, hence ``total_return``).
+
+    An episode the sandbox killed or that crashed is an episode too: ``stopped``
+    says why, and what could not be measured is None.
+    """
+    if stopped is not None:
+        stopped = {"kind": stopped["kind"], "message": sandbox.bound(str(stopped["message"]))}
+    return {"seed": seed, "score": score, "return": total_return, "ticks": ticks, "env_steps": ticks,
+            "terminated": bool(terminated), "truncated": bool(truncated), "won": bool(won), "lost": bool(lost),
+            "end": end, "errors": errors or [], "fallbacks": fallbacks, "stopped": stopped, "last": last or [],
+            "states": states or [], "wall_s": wall_s}
 
 
 def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallback: str,
-                 keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> dict:
+                 keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> EpisodeRecord:
     """Play one episode in this process and return its JSON-able record.
 
+    Runs inside a contained child (:func:`play_contained`), where the sandbox's
+    watchdog ends a decision that runs longer than ``Limits.decision_s``.
     ``keep_states`` > 0 also keeps up to that many visited states, evenly spread
     (for latency measurements on states the policy itself visits).
     """
@@ -68,23 +123,25 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
     state, info = env.reset(seed=seed)
     terminated = truncated = False
     stopped: dict | None = None
+    watch = sandbox.WATCH
     start = time.perf_counter()
     try:
         while not (terminated or truncated):
             before = copy_state(state)
             raised = False
-            t0 = time.perf_counter()
+            t0 = watch.since = time.monotonic()
             try:
                 action = policy(state)
             except MemoryError:
                 raise
             except Exception as e:  # the policy's failure is evidence, not a crash of the run
                 raised = True
-                errors.add(ticks, "exception", f"{type(e).__name__}: {e}")
-            dt = time.perf_counter() - t0
-            if dt > SLOW_DECISION_S:
+                errors.add(ticks, "exception", sandbox.describe(e))
+            watch.since = 0.0
+            dt = time.monotonic() - t0
+            if dt > watch.decision_s:    # one the watchdog could not interrupt (a long C call)
                 stopped = {"kind": "slow", "message": f"one decision took {dt:.2f} s at tick {ticks} "
-                                                      f"(limit {SLOW_DECISION_S:g} s)"}
+                                                      f"(limit {watch.decision_s:g} s)"}
                 break
             if raised or type(action) is not str or action not in valid:
                 if not raised:
@@ -102,18 +159,21 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
                 if len(visited) >= 2 * keep_states:   # keep an even spread over the episode
                     visited = visited[::2]
                     stride *= 2
+    except sandbox.DecisionTimeUp as e:
+        stopped = {"kind": "slow", "message": f"{e} at tick {ticks}"}
     except sandbox.TimeUp as e:
         stopped = {"kind": "timeout", "message": f"{e} at tick {ticks}"}
     except MemoryError:
         stopped = {"kind": "memory", "message": f"memory limit reached at tick {ticks}"}
+    finally:
+        watch.since = 0.0
     wall = time.perf_counter() - start
     if len(visited) > keep_states:
         visited = [visited[i * len(visited) // keep_states] for i in range(keep_states)]
-    return {"seed": seed, "score": _score(state), "return": total_reward, "ticks": ticks,
-            "env_steps": ticks, "terminated": bool(terminated), "truncated": bool(truncated),
-            "won": bool(state.get("won", False)), "lost": bool(state.get("lost", False)),
-            "end": info.get("end"), "errors": errors.to_list(), "fallbacks": fallbacks, "stopped": stopped,
-            "last": list(last), "states": visited, "wall_s": wall}
+    return episode(seed=seed, score=_score(state), total_return=total_reward, ticks=ticks, terminated=terminated,
+                   truncated=truncated, won=state.get("won", False), lost=state.get("lost", False),
+                   end=info.get("end"), errors=errors.to_list(), fallbacks=fallbacks, stopped=stopped,
+                   last=list(last), states=visited, wall_s=wall)
 
 
 def _show(value: Any) -> str:
@@ -132,29 +192,28 @@ def _score(state: dict) -> float:
 
 
 
-def _play_in_child(program_source: str, env_factory: Callable[[], Any], seed, fallback, keep_last, keep_states):
+def _play_in_child(program_source: str, env, seed, fallback, keep_last, keep_states):
     from c2c import program
-    policy = program.load(program_source, "policy")
-    env = env_factory()
-    return play_episode(policy, env, seed=seed, fallback=fallback, keep_last=keep_last,
-                        keep_states=keep_states)
+    try:
+        policy = program.load(program_source, "policy")
+    except program.ProgramError as e:
+        return episode(seed=seed, stopped={"kind": "error", "message": f"ProgramError: {e}"})
+    return play_episode(policy, env, seed=seed, fallback=fallback, keep_last=keep_last, keep_states=keep_states)
 
 
 def play_contained(program_source: str, env_factory: Callable[[], Any], *, seed: int | None,
                    fallback: str, limits: sandbox.Limits = sandbox.Limits(),
-                   keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> dict:
-    """Play one episode of ``program_source`` in a sandboxed child; always returns a record.
+                   keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> EpisodeRecord:
+    """Play one episode of ``program_source`` in a fresh contained child; always returns a record.
 
-    ``env_factory`` makes the env in the child (an env made in the parent and
-    captured by the factory is copied by the fork; the parent's is untouched).
+    ``env_factory`` is called here; the child plays a copy of the env (the fork
+    copies it), so the caller's env is untouched and can serve the next episode.
     An episode the sandbox had to stop has ``stopped`` set and as much of the
     record as the child could return.
     """
-    outcome = sandbox.run(_play_in_child, program_source, env_factory, seed, fallback,
-                          keep_last, keep_states, limits=limits)
+    env = env_factory()
+    outcome = sandbox.run(_play_in_child, program_source, env, seed, fallback, keep_last, keep_states,
+                          limits=limits)
     if outcome.ok:
         return outcome.value
-    return {"seed": seed, "score": None, "return": None, "ticks": None, "env_steps": None,
-            "terminated": False, "truncated": False, "won": False, "lost": False, "errors": [],
-            "fallbacks": None, "stopped": {"kind": outcome.status, "message": outcome.error},
-            "last": [], "states": [], "wall_s": outcome.elapsed_s}
+    return episode(seed=seed, stopped={"kind": outcome.status, "message": outcome.error}, wall_s=outcome.elapsed_s)

@@ -45,8 +45,8 @@ def transfer(program_source: str, variants: Sequence[str] = ALL_EIGHT, refit: st
         raise ValueError(f"unknown variant(s) {', '.join(unknown)}; valid ones are: {', '.join(VARIANTS)}")
     if refit not in _refit.METHODS:
         raise ValueError(f"unknown refit method {refit!r}; use one of: {', '.join(_refit.METHODS)}")
-    # module-level code runs first in a contained child; the rollouts then run in capped workers
-    sandbox.load_contained(program_source, limits=sandbox.Limits(time_s=PROGRAM_CHECK_TIME_S))
+    # module-level code runs first in a contained child; every rollout then runs in a child of its own
+    sandbox.trial(program_source, limits=sandbox.Limits(time_s=PROGRAM_CHECK_TIME_S))
     own = executor is None
     executor = executor or make_executor("process")
     try:

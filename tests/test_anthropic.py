@@ -35,6 +35,7 @@ def test_success_is_parsed_and_recorded(messages_api, tmp_path):
     assert c.response.usage == {"input_tokens": 11, "output_tokens": 7}
     assert c.response.model == "claude-test-1" and c.provenance["source"] == "anthropic"
     assert c.provenance["latency_s"] > 0 and c.provenance["usage_estimated"] is False
+    assert c.provenance["base_url"] == messages_api.url           # where it went: provenance, not the key
     sent = messages_api.received[0]
     assert sent["path"] == "/v1/messages"
     assert sent["body"]["model"] == "claude-haiku-4-5" and sent["body"]["max_tokens"] == 64
@@ -110,3 +111,29 @@ def test_api_key_in_environment_never_reaches_a_cassette(messages_api, tmp_path,
             assert KEY not in text and "sk-ant-" not in text
             assert "x-api-key" not in text.lower() and "bearer" not in text.lower()
     assert store.verify() == []
+
+
+def test_stop_sequence_that_ended_the_reply_is_kept(messages_api, tmp_path):
+    body = dict(message_body("42", stop_reason="stop_sequence"), stop_sequence="</answer>")
+    messages_api.script = [(200, body, {})]
+    c = LLM("record", CassetteStore(tmp_path), backend(messages_api)).complete(
+        request(stop_sequences=("</answer>",)))
+    assert c.response.stop_reason == "stop_sequence" and c.response.stop_sequence == "</answer>"
+    assert messages_api.received[0]["body"]["stop_sequences"] == ["</answer>"]
+
+
+def test_loopback_calls_ignore_proxy_settings(messages_api, tmp_path, monkeypatch):
+    import anthropic
+    dead = "http://127.0.0.1:9"                       # nothing listens there
+    for var in ("HTTP_PROXY", "HTTPS_PROXY", "ALL_PROXY", "http_proxy", "https_proxy", "all_proxy"):
+        monkeypatch.setenv(var, dead)
+    for var in ("NO_PROXY", "no_proxy"):
+        monkeypatch.delenv(var, raising=False)
+    messages_api.script = [(200, message_body("through no proxy"), {})]
+    # a client that trusts the environment goes to the dead proxy and fails: the settings are live
+    plain = anthropic.Anthropic(api_key=KEY, base_url=messages_api.url, max_retries=0, timeout=5)
+    with pytest.raises(anthropic.APIConnectionError):
+        plain.messages.create(model="m", max_tokens=5, messages=[{"role": "user", "content": "hi"}])
+    assert messages_api.received == []
+    c = LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=0)).complete(request())
+    assert c.response.text == "through no proxy" and len(messages_api.received) == 1

@@ -91,8 +91,8 @@ def test_champion_states_are_its_own_and_deterministic(tmp_path):
     assert first["states"][0] == reset                   # the episode starts at the run's reset state
     pipe_x = [s["pipe"][0][0] for s in first["states"]]
     assert len(set(pipe_x)) > 20                         # spread over the episode, not one moment
-    policy = latency.load_policy(first["source"], first["states"][0])
-    assert policy(first["states"][0]) in ("flap", "noop")
+    per_state = latency.time_program(first["source"], "policy", [[s] for s in first["states"][:5]], repeats=2)
+    assert len(per_state) == 5 and all(ns > 0 for ns in per_state)    # timed in its contained child
 
 
 def test_run_measures_each_discrete_champion_and_labels_the_paper(tmp_path):
@@ -155,8 +155,8 @@ def test_continuous_champion_is_timed_on_its_own_states():
     ch = latency.continuous_champion(CHAMPION, states=4)
     assert len(ch["states"]) == 4 and ch["kind"] == "feature map"
     assert [t for _, t in ch["states"]] == [0, 250, 500, 750]   # evenly over the 1,000-step episode
-    action = ch["policy"](ch["states"][1])
-    assert action.shape == (6,) and (abs(action) <= 1).all()
+    per_state = latency.time_champion(ch, repeats=2)
+    assert len(per_state) == 4 and all(ns > 0 for ns in per_state)
 
 
 def test_command_line_options():

@@ -5,8 +5,15 @@ import math
 
 import pytest
 
-from c2c import program
+from c2c import program, sandbox
 from c2c.program import ProgramError, check, extract_code, load
+
+
+def contained(fn, *args):
+    """``fn(*args)`` in a contained child (the only place a program may be loaded), its JSON result."""
+    out = sandbox.run(fn, *args, limits=sandbox.Limits(time_s=20))
+    assert out.ok, out.error
+    return out.value
 
 GOOD = '''\
 # controller.py
@@ -41,11 +48,19 @@ def test_extract_without_code_says_what_to_return():
 
 
 def test_good_program_loads_and_runs_with_the_object_api():
-    p = load(GOOD)
     state = {"ball": [[10, 50]], "ball_velocity": [[1, 2]], "player": [[140, 80]], "score": [0],
              "won": False, "lost": False}
-    assert p(state) == "up"
-    assert p.entry == "policy" and len(p.digest) == 16
+
+    def play():
+        p = load(GOOD)
+        return [p(state), p.entry, len(p.digest)]
+    assert contained(play) == ["up", "policy", 16]
+
+
+def test_load_refuses_to_run_in_the_host():
+    with pytest.raises(RuntimeError, match="only inside a contained child"):
+        load(GOOD)
+    assert not sandbox.inside()
 
 
 def test_syntax_error_is_reported_with_its_line():
@@ -82,15 +97,15 @@ def test_every_violation_is_listed_with_its_line():
 
 
 def test_math_is_the_programs_own_copy():
-    p = load("import math\nmath.pi = 3\ndef policy(s):\n    return math.pi\n")
-    assert p({}) == 3 and math.pi == 3.141592653589793
-    q = load("import math\ndef policy(s):\n    return math.pi\n")
-    assert q({}) == math.pi                              # another program sees a clean copy
+    def both():
+        p = load("import math\nmath.pi = 3\ndef policy(s):\n    return math.pi\n")
+        q = load("import math\ndef policy(s):\n    return math.pi\n")
+        return [p({}), math.pi, q({})]
+    assert contained(both) == [3, math.pi, math.pi]       # another program sees a clean copy
 
 
 def test_runtime_import_of_anything_but_math_fails_inside():
-    p = load("def policy(s):\n    m = __import__\n    return 'noop'\n".replace("__import__", "len"))
-    assert p({}) == "noop"
+    assert contained(lambda: load("def policy(s):\n    m = len\n    return 'noop'\n")({})) == "noop"
     ns = program.namespace()
     with pytest.raises(ImportError, match="only `import math`"):
         ns["__builtins__"]["__import__"]("os")
@@ -104,7 +119,7 @@ def test_safe_getattr_refuses_dunders_at_run_time():
 
 
 def test_feature_maps_take_state_and_t():
-    p = load("import math\ndef terms(state, t):\n    return [1.0, math.sin(t)]\n", entry="terms")
-    assert p({}, 0) == [1.0, 0.0]
+    src = "import math\ndef terms(state, t):\n    return [1.0, math.sin(t)]\n"
+    assert contained(lambda: load(src, entry="terms")({}, 0)) == [1.0, 0.0]
     with pytest.raises(ProgramError, match="exactly 2 argument"):
         check("def terms(state): return []", entry="terms", arity=2)

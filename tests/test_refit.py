@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from c2c import program, refit
+from c2c import program, refit, sandbox
 from c2c.parallel import SerialExecutor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -99,9 +99,8 @@ def test_a_refitted_program_is_an_ordinary_program():
     assert len(c) > 5
     new = c.write([v * 1.1 for v in c.values])
     assert new != src
-    loaded = program.load(new)                      # checks and loads like any other program
+    assert sandbox.trial(new) == new                # checks and loads like any other program
     assert refit.Constants(new).values == [refit._clean(v * 1.1) for v in c.values]
-    assert loaded.source == new
 
 
 def test_candidates_follow_the_reference_multipliers():
@@ -117,8 +116,8 @@ def test_survival_matches_the_env_and_the_rollout_runner():
     from c2c.rollout import play_episode
     src = flappy_champion()
     r = refit.survival(src, "narrow", SMALL_CAP)
-    ep = play_episode(program.load(src), make("flappy", variant="narrow", max_ticks=SMALL_CAP),
-                      seed=None, fallback="noop")
+    env = make("flappy", variant="narrow", max_ticks=SMALL_CAP)
+    ep = sandbox.run(lambda: play_episode(program.load(src), env, seed=None, fallback="noop")).value
     assert (r["ticks"], r["end"], r["error"]) == (ep["ticks"], ep["end"], None)
     assert r["ticks"] < SMALL_CAP and r["end"] == "pipe"
 

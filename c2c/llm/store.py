@@ -2,14 +2,16 @@
 
 ``cassettes/<key>.json`` holds the request and response as readable JSON plus
 provenance (source, recorded_at, latency_s, usage and whether it is
-estimated). Writes go to a temporary file in the same folder and are renamed
-into place, so a reader never sees half a file and two writers never lose a
-cassette. Prompts waiting for a manual answer live in ``cassettes/pending/``.
+estimated; for a live recording the base_url it was sent to; for a manual
+answer who answered and the sha256 of the prompt text answered). Writes go to
+a temporary file in the same folder and are renamed into place, so a reader
+never sees half a file and two writers never lose a cassette. Prompts waiting for a manual answer live in ``cassettes/pending/``.
 """
 from __future__ import annotations
 
 import datetime as _dt
 import difflib
+import hashlib
 import json
 import os
 import re
@@ -18,14 +20,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
-from c2c.llm.types import Request, Response, canonical_json, request_key
+from c2c.llm.types import Request, Response, canonical_json, limit_finding, request_key
 
 FORMAT = "c2c-cassette-1"
-SOURCES = ("anthropic", "manual", "scripted")
+SOURCES = ("anthropic", "openai", "manual", "scripted")
+KEY_ENV_VARS = ("ANTHROPIC_API_KEY", "OPENAI_API_KEY")
 CREDENTIAL_PATTERNS = (
     re.compile(r"sk-ant-[A-Za-z0-9_\-]{8,}"),
+    re.compile(r"\bsk-(?:proj-|svcacct-|admin-)?[A-Za-z0-9_\-]{20,}"),     # OpenAI's key forms
     re.compile(r'"(x-api-key|authorization|api[_-]?key)"\s*:', re.IGNORECASE),
 )
+EXPORT_FORMAT = "c2c-prompt-1"
 
 
 class CassetteError(Exception):
@@ -55,6 +60,7 @@ class Cassette:
     request: Request
     response: Response
     provenance: dict
+    replayed: bool = False      # this use of it was a cache hit, not a call (never written to the file)
 
     def to_dict(self) -> dict:
         return {"format": FORMAT, "key": self.key, "request": self.request.to_dict(),
@@ -72,7 +78,7 @@ def atomic_write_text(path: Path, text: str) -> None:
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, 0o644)          # mkstemp makes files private; these are meant to be shared
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+        with os.fdopen(fd, "w", encoding="utf-8", newline="") as f:   # bytes exactly as given
             f.write(text)
             f.flush()
             os.fsync(f.fileno())
@@ -88,9 +94,10 @@ def atomic_write_text(path: Path, text: str) -> None:
 def credential_findings(text: str) -> list[str]:
     """What in ``text`` looks like a credential: key patterns, auth headers, the live key."""
     found = [f"matches {p.pattern!r}" for p in CREDENTIAL_PATTERNS if p.search(text)]
-    live = os.environ.get("ANTHROPIC_API_KEY", "")
-    if len(live) >= 8 and live in text:
-        found.append("contains the value of $ANTHROPIC_API_KEY")
+    for name in KEY_ENV_VARS:
+        live = os.environ.get(name, "")
+        if len(live) >= 8 and live in text:
+            found.append(f"contains the value of ${name}")
     return found
 
 
@@ -166,7 +173,9 @@ class CassetteStore:
 
     # -- writing -----------------------------------------------------------
     def save(self, request: Request, response: Response, *, source: str,
-             latency_s: float | None, usage_estimated: bool, note: str | None = None) -> Cassette:
+             latency_s: float | None, usage_estimated: bool, note: str | None = None,
+             extra: dict | None = None) -> Cassette:
+        """Store one exchange; ``extra`` adds provenance fields (base_url, answered_by, prompt_sha256...)."""
         if source not in SOURCES:
             raise ValueError(f"unknown cassette source {source!r}; known: {', '.join(SOURCES)}")
         from c2c import __version__
@@ -177,6 +186,7 @@ class CassetteStore:
                       "c2c_version": __version__}
         if note:
             provenance["note"] = note
+        provenance.update({k: v for k, v in (extra or {}).items() if v is not None})
         cassette = Cassette(key, request, response, provenance)
         text = json.dumps(cassette.to_dict(), indent=2, ensure_ascii=False, sort_keys=False) + "\n"
         problems = credential_findings(text)
@@ -203,7 +213,43 @@ class CassetteStore:
         path = self.pending_path(key)
         if not path.is_file():
             raise KeyError(f"no prompt is pending under key {key} (see `c2c llm pending`)")
-        return Request.from_dict(json.loads(path.read_text(encoding="utf-8"))["request"])
+        try:
+            request = Request.from_dict(json.loads(path.read_text(encoding="utf-8"))["request"])
+        except (json.JSONDecodeError, KeyError, TypeError, ValueError) as e:
+            raise CassetteError(f"{path}: not a pending c2c prompt ({type(e).__name__}: {e}); delete it and "
+                                "run the command that asked again") from e
+        if request_key(request) != key:
+            raise CassetteError(f"{path}: its request hashes to {request_key(request)}, not {key}; the file "
+                                "was edited: delete it and run the command that asked again")
+        return request
+
+    def export_pending(self, directory: str | os.PathLike) -> list[Path]:
+        """Write each pending prompt to ``DIR/<key>.txt`` (its exact text) with a ``DIR/<key>.json`` sidecar.
+
+        The text is :meth:`Request.prompt_text`: a one-message request without a
+        system prompt is that message byte for byte; otherwise ``[system]``,
+        ``[user]`` and ``[assistant]`` headers each on their own line, followed
+        by the text, parts separated by one blank line. The sidecar holds the
+        key, provider, model, max_tokens, stop_sequences, sample and the sha256
+        of the text file's bytes, which ``c2c llm answer --sidecar`` checks.
+        """
+        directory = Path(directory)
+        written = []
+        for key in self.pending_keys():
+            request = self.pending_request(key)
+            text = request.prompt_text()
+            data = text.encode("utf-8")
+            atomic_write_text(directory / f"{key}.txt", text)
+            atomic_write_text(directory / f"{key}.json", json.dumps(
+                {"format": EXPORT_FORMAT, "key": key, "provider": request.provider, "model": request.model,
+                 "max_tokens": request.max_tokens, "stop_sequences": list(request.stop_sequences),
+                 "sample": request.sample, "chars": len(text), "bytes": len(data),
+                 "sha256": hashlib.sha256(data).hexdigest(), "text_file": f"{key}.txt",
+                 "answer_with": f"c2c llm answer {key} REPLY.txt --answered-by NAME "
+                                f"--sidecar {directory / f'{key}.json'}"},
+                indent=2, ensure_ascii=False) + "\n")
+            written.append(directory / f"{key}.txt")
+        return written
 
     def clear_pending(self, key: str) -> None:
         for p in (self.pending_path(key), self.prompt_path(key)):
@@ -214,7 +260,11 @@ class CassetteStore:
 
     # -- checks --------------------------------------------------------------
     def verify(self) -> list[str]:
-        """Every problem found in the store, one line each naming the file; [] when all is well."""
+        """Every integrity problem in the store, one line each naming the file; [] when all is well.
+
+        Integrity: the file parses, matches its key, holds no credential. Whether
+        a reply obeys its request's limits is a separate check: :meth:`limit_findings`.
+        """
         problems = []
         if not self.root.is_dir():
             return problems
@@ -228,6 +278,26 @@ class CassetteStore:
             if found:
                 problems.append(f"{path}: holds a credential ({'; '.join(found)}); delete it and record again")
         return problems
+
+    def limit_findings(self) -> list[str]:
+        """Cassettes whose reply the API could not have returned for their request, one line each.
+
+        A reply longer than the request's ``max_tokens`` (by
+        :func:`~c2c.llm.types.estimate_tokens`, or by the reported count for an
+        API recording) that is not marked truncated, or one that contains a stop
+        sequence. Files that fail :meth:`verify` are skipped here.
+        """
+        found = []
+        for key in self.keys():
+            try:
+                c = self.load(key)
+            except CassetteError:
+                continue
+            why = limit_finding(c.request, c.response,
+                                usage_estimated=c.provenance.get("usage_estimated", True) is not False)
+            if why:
+                found.append(f"{self.path(key)}: {why}")
+        return found
 
     def nearest(self, request: Request) -> tuple[Cassette, list[str]] | None:
         """The recorded request most like ``request`` and the list of what differs."""

@@ -4,16 +4,21 @@ The key of a request is a hash of its canonical JSON (sorted keys, compact
 separators, UTF-8) under a version tag. It depends on nothing but what the
 request asks: not on the SDK version, HTTP headers, the API key, the machine or
 the time. Change ``KEY_VERSION`` only when the request form itself changes.
+The provider and model are part of the key; the base URL a request is sent to
+is a deployment detail (the same model served elsewhere) and is not: cassette
+provenance records it instead.
 """
 from __future__ import annotations
 
 import hashlib
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from typing import Any
 
 KEY_VERSION = "v1"
-PROVIDERS = ("anthropic",)
+PROVIDERS = ("anthropic", "openai")
+CHARS_PER_TOKEN = 4
 
 
 def canonical_json(obj: Any) -> bytes:
@@ -103,6 +108,10 @@ class Request:
             parts.append(f"[{m['role']}]\n{m['content']}")
         return "\n\n".join(parts)
 
+    def prompt_sha256(self) -> str:
+        """The sha256 (hex) of :meth:`prompt_text` as UTF-8: what a manual answer was made for."""
+        return hashlib.sha256(self.prompt_text().encode("utf-8")).hexdigest()
+
 
 def _check_message(m: Any, i: int) -> dict:
     if not isinstance(m, dict) or set(m) != {"role", "content"}:
@@ -121,12 +130,18 @@ def request_key(request: Request) -> str:
 
 @dataclass(frozen=True)
 class Response:
-    """What came back: the text, why it stopped, token usage, who answered."""
+    """What came back: the text, why it stopped, token usage, who answered.
+
+    ``stop_reason`` uses the Messages API's words: "end_turn", "max_tokens"
+    (cut off at the request's limit: :attr:`truncated`), "stop_sequence" (with
+    the one that matched in ``stop_sequence``), or what else a provider said.
+    """
 
     text: str
     stop_reason: str | None
     usage: dict = field(default_factory=dict)   # input_tokens, output_tokens
     model: str | None = None
+    stop_sequence: str | None = None
 
     @property
     def truncated(self) -> bool:
@@ -135,15 +150,71 @@ class Response:
 
     def to_dict(self) -> dict:
         d = asdict(self)
+        if d["stop_sequence"] is None:       # written only when one matched: older cassettes keep their form
+            del d["stop_sequence"]
         d["truncated"] = self.truncated
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> "Response":
         return cls(text=d["text"], stop_reason=d.get("stop_reason"),
-                   usage=dict(d.get("usage") or {}), model=d.get("model"))
+                   usage=dict(d.get("usage") or {}), model=d.get("model"),
+                   stop_sequence=d.get("stop_sequence"))
 
 
 def estimate_tokens(text: str) -> int:
-    """A rough token count (about 4 characters a token) where no real count exists."""
-    return max(1, round(len(text) / 4))
+    """c2c's one token estimate, used wherever no real count exists: ceil(characters / 4).
+
+    Characters are Python ``str`` characters (code points). It sizes manual
+    replies against ``max_tokens`` and fills the usage of manual cassettes
+    (flagged ``usage_estimated``). Real tokenizers differ; this rule is fixed
+    so that every estimate in the store is made the same way.
+    """
+    return math.ceil(len(text) / CHARS_PER_TOKEN)
+
+
+def cut_to_request(request: Request, text: str) -> tuple[str, str, str | None]:
+    """``text`` as the API would have returned it for ``request``: (text, stop_reason, stop_sequence).
+
+    Generation stops at whichever comes first: the first of the request's
+    stop sequences to be completed (the text ends just before it, stop_reason
+    "stop_sequence") or the ``max_tokens`` limit by :func:`estimate_tokens`
+    (the text is cut to the longest prefix whose estimate is within the limit,
+    stop_reason "max_tokens"). A stop sequence counts as reached only if the
+    text up to its end fits within the limit. Otherwise the text is kept
+    whole, stop_reason "end_turn".
+    """
+    first = None                                   # (end, start, sequence) of the first one completed
+    for seq in request.stop_sequences:
+        at = text.find(seq) if seq else -1
+        if at >= 0 and (first is None or (at + len(seq), at) < first[:2]):
+            first = (at + len(seq), at, seq)
+    if first is not None and estimate_tokens(text[:first[0]]) <= request.max_tokens:
+        return text[:first[1]], "stop_sequence", first[2]
+    if estimate_tokens(text) > request.max_tokens:
+        return text[:request.max_tokens * CHARS_PER_TOKEN], "max_tokens", None
+    return text, "end_turn", None
+
+
+def limit_finding(request: Request, response: Response, *, usage_estimated: bool = True) -> str | None:
+    """Why ``response`` is not what the API could have returned for ``request``, or None.
+
+    A reply that holds one of the request's stop sequences could not have come
+    back (the API stops before it). A reply longer than ``max_tokens`` must be
+    flagged truncated; its length is the reported ``output_tokens`` for a real
+    API recording, else :func:`estimate_tokens` of the text.
+    """
+    for seq in request.stop_sequences:
+        if seq and seq in response.text:
+            return f"its reply contains the stop sequence {seq!r} (the API stops before it)"
+    if response.truncated:
+        return None
+    reported = response.usage.get("output_tokens")
+    if not usage_estimated and isinstance(reported, int):
+        tokens, how = reported, "reported"
+    else:
+        tokens, how = estimate_tokens(response.text), "estimated"
+    if tokens > request.max_tokens:
+        return (f"its reply is {tokens} tokens ({how}; {len(response.text)} characters) but max_tokens is "
+                f"{request.max_tokens}, and it is not marked truncated (stop_reason {response.stop_reason!r})")
+    return None

@@ -33,6 +33,16 @@ GAMES: dict[str, GameFacts] = {
 }
 
 
+# The continuous (feature-map) prompts, by the name a run records in its protocol -> template file.
+# "paper": the information of the paper's prompt and no more (reference-facts 3c), the default;
+# "informative": c2c's first, richer prompt (mission, actuators and bounds, time step and cap, how
+# the terms are standardised, weighted and clipped). Runs recorded before the choice existed carry
+# no "prompt" field and used "informative"; that template must stay byte for byte as it is, or
+# their cassettes stop replaying.
+CONTINUOUS_PROMPTS = {"paper": "continuous_paper", "informative": "continuous"}
+LEGACY_CONTINUOUS_PROMPT = "informative"
+
+
 def facts(game: str) -> GameFacts:
     return GAMES.get(game, GameFacts(GENERIC_MISSION, "player"))
 
