@@ -333,9 +333,10 @@ def test_halfcheetah_run_replays_its_informative_prompts_from_the_cassettes():
     assert len(rec["exchanges"]) == 6
 
 
-@pytest.mark.skip(reason="InvertedPendulum is being re-recorded with the paper's names (issue 13)")
 def test_invertedpendulum_run_replays_its_prompts_from_the_cassettes():
-    _replay_recorded_prompts(ROOT / "fixtures" / "runs" / "invertedpendulum")
+    rec, config = _replay_recorded_prompts(ROOT / "fixtures" / "runs" / "invertedpendulum")
+    assert (config.prompt, config.shared_sample) == ("paper", False)      # the paper's prompt, a sample per map
+    assert len(rec["exchanges"]) == 6
 
 
 def test_manual_mode_writes_every_prompt_then_stops(tmp_path):
