@@ -150,7 +150,6 @@ def test_the_child_dies_with_its_parent(tmp_path):
             import time
             while True:
                 time.sleep(0.05)
-        import threading
         sandbox.run(forever, {str(marker)!r}, limits=sandbox.Limits(time_s=60))
     """)
     host = subprocess.Popen([sys.executable, "-c", script])
