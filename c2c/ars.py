@@ -228,6 +228,14 @@ class Fit:
                 "curve": self.curve, "episodes": self.episodes, "env_steps": self.env_steps,
                 "failures": self.failures}
 
+    @classmethod
+    def from_dict(cls, d: dict) -> "Fit":
+        """The inverse of ``to_dict`` (W and the normalizer come back as the same floats)."""
+        return cls(W=np.asarray(d["W"], dtype=np.float64), normalizer=Normalizer.from_dict(d["normalizer"]),
+                   best_probe=d["best_probe"], best_iteration=d["best_iteration"], curve=list(d["curve"]),
+                   episodes=d.get("episodes", 0), env_steps=d.get("env_steps", 0),
+                   failures=list(d.get("failures", [])))
+
 
 def fit(config: ARSConfig, actions: int, features: int,
         play: Callable[[Sequence[Rollout]], list[Result]], progress: Callable[[dict], None] | None = None) -> Fit:

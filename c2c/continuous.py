@@ -699,6 +699,33 @@ def program_error(source: str) -> str | None:
 # ----------------------------------------------------------------------------- 4. the run
 
 
+def finished_fit(record: RunRecord, source: str | None, *, seed: int, purpose: str, map_index: int | None,
+                 test: bool) -> dict | None:
+    """The fit entry an unfinished run of the same protocol already finished for this map and seed, if any.
+
+    A run that was interrupted (or stopped for manual answers) is continued from what it
+    wrote: its protocol is the same (``RunRecord.create`` checks), so a fit of the same
+    purpose, program text and ARS seed is the same computation, and its stored W,
+    normalizer and evaluations are taken as they are instead of being fitted again.
+    """
+    old = record.previous
+    if not old:
+        return None
+    programs = old.get("programs", [])
+    for entry in old.get("fits", []):
+        if (entry.get("purpose"), entry.get("map"), entry.get("ars_seed")) != (purpose, map_index, seed):
+            continue
+        if (entry.get("test") is not None) != test or entry.get("validation") is None:
+            continue
+        if map_index is not None:
+            if not (0 <= map_index < len(programs)) or programs[map_index].get("source") != source:
+                continue
+        elif source != RAW:
+            continue
+        return entry
+    return None
+
+
 class Synthesis:
     """One continuous run: transitions, L maps, their fits, selection, refits, baseline."""
 
@@ -746,6 +773,16 @@ class Synthesis:
     def fit(self, record: RunRecord, source: str | None, *, seed: int, purpose: str, map_index: int | None,
             test: bool) -> dict:
         c = self.config
+        done = finished_fit(record, source, seed=seed, purpose=purpose, map_index=map_index, test=test)
+        if done is not None:
+            entry = {**done, "index": len(record.data["fits"])}
+            record.totals["env_steps"] += entry["total_env_steps"]
+            record.data["fits"].append(entry)
+            record.data["meta"]["fits_continued"] = record.data["meta"].get("fits_continued", 0) + 1
+            record.save()
+            self.log(f"{purpose} of {'the raw observation' if map_index is None else f'map {map_index}'} "
+                     f"(ARS seed {seed}): continued from the unfinished run at {record.path}")
+            return {"entry": entry, "fit": ars.Fit.from_dict(entry), "source": source}
         config = dataclasses.replace(c.ars, seed=seed)
         t0 = time.perf_counter()
         fit = fit_map(c.task, source, config, self.executor, m=c.terms, env_options=c.env_options,

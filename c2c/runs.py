@@ -42,6 +42,7 @@ class RunRecord:
         self.path = Path(path)
         self.data = data
         self._llm_s_since_exchange = 0.0     # LLM time not yet booked to an exchange
+        self.previous: dict | None = None    # the unfinished run of the same protocol this one continues
 
     # -- creation / loading ----------------------------------------------------
     @classmethod
@@ -66,6 +67,7 @@ class RunRecord:
             data["sessions"] = int(previous.get("sessions", 1)) + 1
             data["first_created_at"] = previous.get("first_created_at", previous.get("created_at"))
         record = cls(path, data)
+        record.previous = previous
         record.save()
         return record
 

@@ -278,6 +278,39 @@ def test_run_records_maps_fits_and_champion(tmp_path):
     assert baseline["features"] == "raw_observation" and np.array(baseline["W"]).shape == (1, 4)
 
 
+def test_an_interrupted_run_continues_its_finished_fits_and_ends_as_an_unbroken_run(tmp_path, monkeypatch):
+    replies = [fence(PENDULUM), fence(PENDULUM.replace("calls = 0", "calls = 0  # second")), "x", "y"]
+    unbroken = continuous.Synthesis(_tiny_config(), LLM("record", CassetteStore(tmp_path / "c"), Script(replies)),
+                                    tmp_path / "whole", progress=False, log=lambda s: None).run()
+    fitted = []
+    real_fit_map = continuous.fit_map
+
+    def fit_then_stop(*args, **kw):
+        if len(fitted) == 3:
+            raise KeyboardInterrupt
+        fitted.append(args[1])
+        return real_fit_map(*args, **kw)
+
+    monkeypatch.setattr(continuous, "fit_map", fit_then_stop)
+    llm = LLM("replay", CassetteStore(tmp_path / "c"))
+    with pytest.raises(KeyboardInterrupt):
+        continuous.Synthesis(_tiny_config(), llm, tmp_path / "run", progress=False, log=lambda s: None).run()
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "interrupted"
+    fitted.clear()
+    monkeypatch.setattr(continuous, "fit_map", lambda *a, **kw: (fitted.append(a[1]), real_fit_map(*a, **kw))[1])
+    lines = []
+    again = continuous.Synthesis(_tiny_config(), llm, tmp_path / "run", progress=False, log=lines.append).run()
+    assert len(fitted) == 3 and again["meta"]["fits_continued"] == 3       # 2 maps + 1 refit kept, 3 fits left
+    assert sum("continued from the unfinished run" in line for line in lines) == 3
+    assert again["status"] == "complete" and again["sessions"] == 2
+    for a, b in zip(unbroken["fits"], again["fits"], strict=True):
+        assert (a["purpose"], a["map"], a["ars_seed"], a["W"]) == (b["purpose"], b["map"], b["ars_seed"], b["W"])
+        assert a["validation"] == b["validation"] and a["test"] == b["test"]
+    assert again["champion"] == unbroken["champion"] and again.totals["env_steps"] == unbroken.totals["env_steps"]
+    a, b = (json.loads((tmp_path / d / "champion.json").read_text()) for d in ("whole", "run"))
+    assert a["W"] == b["W"] and a["normalizer"] == b["normalizer"] and a["test"] == b["test"]
+
+
 def test_each_map_gets_its_own_sample_or_one_shared_sample():
     fresh = continuous.map_samples(continuous.Config(TASK, maps=3))
     assert [(s["env_seed"], s["action_seed"]) for s in fresh] == [(900, 0), (901, 1), (902, 2)]
