@@ -359,17 +359,36 @@ def _replay_recorded_prompts(run: Path):
     return rec, config
 
 
-def test_halfcheetah_run_replays_its_informative_prompts_from_the_cassettes():
-    rec, config = _replay_recorded_prompts(ROOT / "fixtures" / "runs" / "halfcheetah")
+def test_halfcheetah_informative_run_replays_its_prompts_from_the_cassettes():
+    rec, config = _replay_recorded_prompts(ROOT / "fixtures" / "runs" / "halfcheetah-informative")
     assert "prompt" not in rec["protocol"] and "shared_sample" not in rec["protocol"]     # recorded before both
     assert (config.prompt, config.shared_sample) == ("informative", True)
     assert len(rec["exchanges"]) == 6
 
 
-def test_invertedpendulum_run_replays_its_prompts_from_the_cassettes():
-    rec, config = _replay_recorded_prompts(ROOT / "fixtures" / "runs" / "invertedpendulum")
+def _paper_runs() -> list[Path]:
+    out = []
+    for path in sorted((ROOT / "fixtures" / "runs").glob("*/run.json")):
+        rec = RunRecord.load(path)
+        if rec["kind"] == "continuous" and rec["protocol"].get("prompt") == "paper":
+            out.append(path.parent)
+    return out
+
+
+@pytest.mark.parametrize("run", _paper_runs(), ids=lambda p: p.name)
+def test_every_paper_prompt_run_replays_its_prompts_and_is_complete(run):
+    rec, config = _replay_recorded_prompts(run)
     assert (config.prompt, config.shared_sample) == ("paper", False)      # the paper's prompt, a sample per map
-    assert len(rec["exchanges"]) == 6
+    assert len(rec["exchanges"]) == 6 and rec["status"] == "complete"
+    assert run.name == config.task and rec["champion"] is not None and rec["baseline"] is not None
+    purposes = [f["purpose"] for f in rec["fits"]]
+    usable = sum(p["error"] is None for p in rec.programs)
+    assert purposes == ["fit"] * usable + ["refit"] * 3 + ["baseline"] * 3
+    assert all(f["episodes"] >= config.ars.iterations * config.ars.directions * 2 for f in rec["fits"])
+
+
+def test_the_recorded_tasks_include_the_pendulum_and_reacher():
+    assert {"invertedpendulum", "reacher", "inverteddoublependulum"} <= {p.name for p in _paper_runs()}
 
 
 def test_manual_mode_writes_every_prompt_then_stops(tmp_path):
