@@ -205,8 +205,9 @@ def cmd_synthesize(args) -> int:
     from c2c.discrete import Config
     from c2c.llm import LLM
     options = json.loads(args.env_options) if args.env_options else {}
-    config = Config(game=args.game, episodes=args.episodes, model=args.model, seed=args.seed, env_options=options)
-    out = Path(args.out or f"runs/{args.game}-s{args.seed}")
+    config = Config(game=args.game, episodes=args.episodes, model=args.model, seed=args.seed, env_options=options,
+                    sample=args.sample)
+    out = Path(args.out or f"runs/{args.game}-s{args.seed}" + (f"-r{args.sample}" if args.sample else ""))
     record, rc = _run_loop(config, LLM(args.llm, provider=args.provider, base_url=args.base_url), out)
     if record is not None:
         print(episode_table(record))
@@ -428,6 +429,9 @@ def build_parser() -> argparse.ArgumentParser:
     sy.add_argument("--model", default="claude-haiku-4-5")
     add_provider_arguments(sy)
     sy.add_argument("--seed", type=int, default=42)
+    sy.add_argument("--sample", type=int, default=0,
+                    help="which independent run (default 0): the sample index of every request, so run 1 asks "
+                         "for fresh replies to the same prompts and records distinct cassettes")
     sy.add_argument("--out", default=None, help="run folder (default runs/GAME-sSEED)")
     sy.add_argument("--env-options", default=None, help="JSON dict of env options, e.g. '{\"variant\": \"heavy\"}'")
     sy.set_defaults(func=cmd_synthesize)
@@ -449,8 +453,10 @@ def build_parser() -> argparse.ArgumentParser:
     dm.add_argument("--quiet", action="store_true")
     dm.set_defaults(func=cmd_demo)
 
-    from c2c import continuous, latency, results, transfer
+    from c2c import baselines, continuous, latency, results, transfer
     for name, text, add_arguments, run in [
+        ("baseline", "measure a uniform random or a PPO baseline on an Atari game (stored in fixtures/baselines)",
+         baselines.add_arguments, baselines.run_cli),
         ("transfer", "Flappy Bird dynamics transfer: zero-shot, then refit the constants where it fails",
          transfer.add_arguments, transfer.run_cli),
         ("fit", "synthesize feature maps and fit them with ARS on a MuJoCo task",

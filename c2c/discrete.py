@@ -46,6 +46,7 @@ class Config:
     env_options: dict = field(default_factory=dict)
     time_limit_s: float | None = None   # per episode; None: 30 s + 5 ms per tick of the cap
     memory_mb: int = sandbox.DEFAULT_MEMORY_MB
+    sample: int = 0                     # which independent run: the sample index of every request it sends
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
@@ -122,7 +123,7 @@ class Revision:
     # -- one call ------------------------------------------------------------------
     def ask(self, prompt: str) -> Cassette:
         c = self.config
-        return self.llm.complete(Request.user(prompt, model=c.model, max_tokens=c.max_tokens))
+        return self.llm.complete(Request.user(prompt, model=c.model, max_tokens=c.max_tokens, sample=c.sample))
 
     def load(self, reply: str, sample_state: dict) -> tuple[str | None, str | None]:
         """The program of ``reply`` if it extracts, passes the check and survives one call."""

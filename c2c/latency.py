@@ -279,8 +279,8 @@ def ppo_missing() -> str | None:
         import stable_baselines3  # noqa: F401
         import torch  # noqa: F401
     except ImportError as e:
-        return (f"PPO skipped: torch / stable-baselines3 are not importable ({e}); "
-                "install the extra with: pip install -e '.[ppo]'")
+        return (f"torch / stable-baselines3 are not importable ({e}); "
+                "install the ppo extra with: pip install -e '.[ppo]' (or pip install 'c2c[ppo]')")
     return None
 
 
@@ -296,7 +296,7 @@ def ppo_rows(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS,
     """PPO CnnPolicy and MlpPolicy rows, or skipped rows saying why."""
     why = ppo_missing()
     if why:
-        return [skipped(CNN, "ppo", why), skipped(MLP, "ppo", why)]
+        return [skipped(CNN, "ppo", f"PPO skipped: {why}"), skipped(MLP, "ppo", f"PPO skipped: {why}")]
     import numpy as np
     import torch
     from gymnasium import spaces

@@ -53,6 +53,17 @@ class SerialExecutor:
         self.close()
 
 
+def _worker_signals() -> None:
+    """A worker ends quietly on SIGTERM (``close`` terminates the pool), whatever handler it forked with.
+
+    ``c2c`` turns SIGTERM into KeyboardInterrupt in its own process; a forked worker
+    that kept that handler raised it inside its exit code when the pool was
+    terminated, printed a traceback, and could leave ``close`` waiting on it forever.
+    """
+    import signal
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 class ProcessExecutor(SerialExecutor):
     """A pool of forked worker processes (the local default)."""
 
@@ -60,7 +71,7 @@ class ProcessExecutor(SerialExecutor):
 
     def __init__(self, workers: int | None = None):
         self.workers = workers or default_workers()
-        self._pool = mp.get_context("fork").Pool(self.workers)
+        self._pool = mp.get_context("fork").Pool(self.workers, initializer=_worker_signals)
 
     def map(self, fn: Callable, items: Iterable[Sequence]) -> list:
         items = list(items)

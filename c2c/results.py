@@ -30,7 +30,10 @@ ROOT = Path(__file__).resolve().parents[1]
 RUNS = ROOT / "fixtures" / "runs"
 CONTINUOUS = ROOT / "fixtures" / "continuous"
 TRANSFER = ROOT / "fixtures" / "transfer" / "flappy.json"
+BASELINES = ROOT / "fixtures" / "baselines"
+REACTIVITY = ROOT / "fixtures" / "latency" / "champions.json"
 FORMAT = "c2c-results-1"
+SEARCH_P95_S = 1e-3        # a champion whose p95 decision time is over this is marked "searches"
 
 # --- the paper's figures (reference-facts sections 1, 3 and 4) -------------------------------
 ATARI_COLUMNS = ("paper c2c", "PPO@100k", "PPO@20M", "ReAct", "WorldCoder", "random")
@@ -64,6 +67,7 @@ PAPER_MUJOCO = {           # median return
 }
 PAPER_MUJOCO_STEPS = {"halfcheetah": 1_450_000, "hopper": 1_150_000, "walker2d": 930_000, "ant": 1_380_000}
 PAPER_HALFCHEETAH = "212.55 m, 4.25 m/s"
+LOCOMOTION = ("halfcheetah", "hopper", "walker2d", "swimmer", "ant", "humanoid")   # where displacement means travel
 
 
 # ----------------------------------------------------------------------------- discrete runs
@@ -74,7 +78,8 @@ def discrete_row(path: str | Path, reevaluate: bool = False) -> dict:
     from c2c.runs import RunRecord
     rec = RunRecord.load(path)
     game, ch, t = rec["protocol"]["game"], rec["champion"], rec.totals
-    row = {"game": game, "run": str(rec.path), "status": rec["status"], "episodes": len(rec.episodes),
+    row = {"game": game, "name": rec.path.parent.name, "run": str(rec.path), "sample": rec["protocol"].get("sample", 0),
+           "status": rec["status"], "episodes": len(rec.episodes),
            "total_calls": t["calls"], "total_tokens": t["input_tokens"] + t["output_tokens"],
            "total_env_steps": t["env_steps"], "tokens_estimated": bool(t["tokens_estimated"]),
            "champion": None, "fresh": None, "paper": PAPER_EFFORT.get(game), "paper_atari": PAPER_ATARI.get(game),
@@ -156,29 +161,44 @@ def discrete_paths(root: Path = RUNS) -> list[Path]:
 # ----------------------------------------------------------------------------- transfer
 
 
-def transfer_rows(path: Path = TRANSFER, flappy_run: Path | None = RUNS / "flappy") -> dict | None:
-    """The transfer study as one row per variant, every refit method side by side."""
+def transfer_rows(path: Path = TRANSFER, runs: Path | None = RUNS) -> dict | None:
+    """The transfer study: per studied champion, one row per variant with every refit method side by side."""
     if not path.is_file():
         return None
+    from c2c import transfer as _transfer
     data = json.loads(path.read_text(encoding="utf-8"))
-    methods = list(data["studies"])
-    variants = [r["variant"] for r in data["studies"][methods[0]]["rows"]]
-    rows = []
-    for v in variants:
-        row = {"variant": v, "paper": PAPER_TRANSFER.get(v)}
-        for m in methods:
-            r = next(r for r in data["studies"][m]["rows"] if r["variant"] == v)
-            row["zero_shot"] = r["zero_shot"]
-            row[m] = {"refit": r["refit"], "env_steps": r["env_steps"]}
-        rows.append(row)
-    same = None
-    if flappy_run is not None and (Path(flappy_run) / "run.json").is_file():
-        from c2c.runs import RunRecord
-        rec = RunRecord.load(flappy_run)
-        if rec["champion"]:
-            same = rec.programs[rec["champion"]["program"]]["source"] == data["program"]["source"]
-    return {"file": str(path), "command": data.get("command"), "cap": data["studies"][methods[0]]["cap"],
-            "methods": methods, "rows": rows, "program_is_current_champion": same}
+    out = []
+    for ch in _transfer.champions(data):
+        methods = list(ch["studies"])
+        first = ch["studies"][methods[0]]
+        rows = []
+        for v in [r["variant"] for r in first["rows"]]:
+            row = {"variant": v, "paper": PAPER_TRANSFER.get(v)}
+            for m in methods:
+                r = next(r for r in ch["studies"][m]["rows"] if r["variant"] == v)
+                row["zero_shot"] = r["zero_shot"]
+                row[m] = {"refit": r["refit"], "env_steps": r["env_steps"], "moved": r.get("moved", [])}
+            rows.append(row)
+        out.append({"from": ch["from"], "name": Path(ch["from"]).parent.name if ch["from"].endswith(".json")
+                    else Path(ch["from"]).name, "methods": methods, "cap": first["cap"], "rows": rows,
+                    "is_current_champion": _is_champion(ch, runs)})
+    return {"file": str(path), "command": data.get("command"), "cap": out[0]["cap"] if out else None,
+            "methods": out[0]["methods"] if out else [], "champions": out}
+
+
+def _is_champion(ch: dict, runs: Path | None) -> bool | None:
+    """Whether the studied program is still the champion of the run it came from (None: not from a run)."""
+    run = Path(ch["from"])
+    if runs is None or not (run.is_dir() or run.suffix == ".json"):
+        return None
+    path = run if run.is_absolute() else ROOT / run
+    if path.is_dir():
+        path = path / "run.json"
+    if not path.is_file():
+        return None
+    from c2c.runs import RunRecord
+    rec = RunRecord.load(path)
+    return bool(rec["champion"]) and rec.programs[rec["champion"]["program"]]["source"] == ch["source"]
 
 
 # ----------------------------------------------------------------------------- continuous
@@ -190,7 +210,8 @@ def continuous_row(path: str | Path, reevaluate: bool = False) -> dict:
     test = ch.get("test") or {}
     row = {"task": ch["task"], "file": str(path), "features": ch["features"], "label": ch.get("label", ""),
            "test_median": test.get("median_return"), "test_seeds": len(test.get("seeds", [])),
-           "displacement": test.get("median_displacement"), "velocity": test.get("median_velocity"),
+           "displacement": test.get("median_displacement") if ch["task"] in LOCOMOTION else None,
+           "velocity": test.get("median_velocity") if ch["task"] in LOCOMOTION else None,
            "fit_env_steps": ch.get("fit_env_steps"), "run_env_steps": ch.get("run_env_steps"),
            "fresh": None}
     run = next((r for r in (Path(ch["run"]), ROOT / ch["run"]) if r.is_file()), None) if ch.get("run") else None
@@ -199,9 +220,9 @@ def continuous_row(path: str | Path, reevaluate: bool = False) -> dict:
         try:
             rec = RunRecord.load(run)
             row.update(models(rec), run=str(run))
-            # runs made before the prompt option existed used the informative prompt
-            if ch["features"] == "feature_map":
-                row["prompt"] = rec["protocol"].get("prompt", "informative")
+            # runs made before the prompt option existed used the informative prompt; a baseline
+            # carries its run's prompt too, so the rows of one run can be told from another's
+            row["prompt"] = rec["protocol"].get("prompt", "informative")
         except RunRecordError:
             pass
     if ch["features"] == "feature_map":      # the paper's figures are for its LLM feature maps
@@ -218,12 +239,58 @@ def continuous_row(path: str | Path, reevaluate: bool = False) -> dict:
 # ----------------------------------------------------------------------------- everything
 
 
+def atari_baselines(root: Path = BASELINES) -> dict:
+    """Per Atari game, the baselines measured here: {game: {"random": {...}, "ppo_100k": {...}}}.
+
+    Each holds ``score`` (median over its seeds), ``env_steps`` (spent training it: 0
+    for random), its seeds, scores and the command that measured it (``c2c baseline``).
+    """
+    from c2c import baselines
+    out = {}
+    for game in PAPER_ATARI:
+        stored = baselines.load(game, root)
+        out[game] = {name: {k: b.get(k) for k in ("score", "env_steps", "scores", "seeds", "train_s", "command")}
+                     for name, b in stored.items()}
+    return out
+
+
+def measure_reactivity(runs: Path = RUNS, states: int = 300, repeats: int = 5) -> dict:
+    """Each discrete champion's decision time now, as ``c2c latency`` measures it (contained, per state)."""
+    import datetime
+    import platform
+    from c2c import latency
+    rows = {}
+    for path in latency.discrete_runs(runs):
+        ch = latency.discrete_champion(path, states)
+        per_state = latency.time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats)
+        rows[Path(path).parent.name] = {"game": ch["game"], **latency.summarize(per_state),
+                                        "states": len(per_state), "repeats": repeats}
+    return {"format": "c2c-reactivity-1", "limit_s": SEARCH_P95_S, "states": states, "repeats": repeats,
+            "measured_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "machine": platform.platform(), "command": "c2c results --measure-latency", "runs": rows}
+
+
+def stored_reactivity(path: Path = REACTIVITY) -> dict | None:
+    if not Path(path).is_file():
+        return None
+    return json.loads(Path(path).read_text(encoding="utf-8"))
+
+
 def collect(reevaluate: bool = False, *, runs: Path = RUNS, continuous: Path = CONTINUOUS,
-            transfer: Path = TRANSFER) -> dict:
+            transfer: Path = TRANSFER, baselines: Path = BASELINES, reactivity: dict | None = None) -> dict:
     from c2c.latency import continuous_champions
-    return {"format": FORMAT, "reevaluated": reevaluate,
-            "discrete": [discrete_row(p, reevaluate) for p in discrete_paths(runs)],
-            "transfer": transfer_rows(transfer, runs / "flappy"),
+    discrete = [discrete_row(p, reevaluate) for p in discrete_paths(runs)]
+    if reactivity is None:
+        reactivity = stored_reactivity()
+    for r in discrete:
+        timing = (reactivity or {}).get("runs", {}).get(r["name"])
+        if r["champion"] and timing:
+            r["champion"]["decision"] = {"median_s": timing["median_s"], "p95_s": timing["p95_s"],
+                                         "searches": timing["p95_s"] > SEARCH_P95_S}
+    return {"format": FORMAT, "reevaluated": reevaluate, "discrete": discrete,
+            "baselines": atari_baselines(baselines),
+            "reactivity": None if reactivity is None else {k: v for k, v in reactivity.items() if k != "runs"},
+            "transfer": transfer_rows(transfer, runs),
             "continuous": [continuous_row(p, reevaluate) for p in continuous_champions(continuous, runs)]}
 
 
@@ -234,16 +301,16 @@ def _n(x, fmt: str = ",") -> str:
 def discrete_table(result: dict) -> str:
     fresh = result["reevaluated"]
     lines = ["Discrete runs: the champion and what it cost (c2c = recorded here; paper = published)",
-             f"{'game':<8} {'':<6} {'score':>6} {'ticks':>7} {'calls':>5} {'tokens':>9} {'env steps':>11}"
+             f"{'run':<14} {'':<6} {'score':>6} {'ticks':>7} {'calls':>5} {'tokens':>9} {'env steps':>11}"
              + (f" {'fresh score':>11} {'fresh ticks':>11}" if fresh else "") + "  run"]
     for r in result["discrete"]:
         c = r["champion"]
         est = "*" if c and c["tokens_estimated"] else ""
         if c:
-            line = (f"{r['game']:<8} {'c2c':<6} {c['score']:>6} {c['ticks']:>7} {c['calls']:>5} "
+            line = (f"{r['name']:<14} {'c2c':<6} {c['score']:>6} {c['ticks']:>7} {c['calls']:>5} "
                     f"{_n(c['tokens']) + est:>9} {_n(c['env_steps_before']):>11}")
         else:
-            line = f"{r['game']:<8} {'c2c':<6} {'-':>6} {'-':>7} {'-':>5} {'-':>9} {'-':>11}"
+            line = f"{r['name']:<14} {'c2c':<6} {'-':>6} {'-':>7} {'-':>5} {'-':>9} {'-':>11}"
         if fresh:
             f = r["fresh"] or {}
             line += f" {_n(f.get('score'), ''):>11} {_n(f.get('ticks'), ''):>11}"
@@ -251,9 +318,9 @@ def discrete_table(result: dict) -> str:
                  f"{r['total_tokens']:,}{'*' if r['tokens_estimated'] else ''} tokens, "
                  f"{r['total_env_steps']:,} env steps in all")
         lines.append(line)
-        p = r["paper"]
+        p = r["paper"] if r["sample"] == 0 else None     # the paper's line once, under the first run
         if p:
-            lines.append(f"{'':<8} {'paper':<6} {p['score']:>6} {'':>7} {p['calls']:>5} {p['tokens']:>9,} "
+            lines.append(f"{'':<14} {'paper':<6} {p['score']:>6} {'':>7} {p['calls']:>5} {p['tokens']:>9,} "
                          f"{p['env_steps_before']:>11,}  {p['text']}")
     lines.append("score, ticks: the champion's episode; calls, tokens, env steps: spent up to and including the "
                  "champion's call, env steps before its episode")
@@ -263,13 +330,39 @@ def discrete_table(result: dict) -> str:
     return "\n".join(lines)
 
 
+def _ms(s: float | None) -> str:
+    return "-" if s is None else f"{s * 1e3:.3f}"
+
+
 def atari_table(result: dict) -> str:
-    ours = {r["game"]: r["champion"]["score"] for r in result["discrete"] if r["champion"]}
-    head = f"{'game':<14} {'c2c here':>8} " + " ".join(f"{c:>10}" for c in ATARI_COLUMNS)
-    lines = ["Atari scores: c2c here (recorded champion) beside the paper's table (all other columns are the paper's)",
-             head]
+    runs = {r["game"]: r for r in result["discrete"] if r["champion"] and r["sample"] == 0}
+    measured = result.get("baselines") or {}
+    head = (f"{'game':<14} {'c2c here':>8} {'random here':>11} {'PPO@100k here':>13} {'ms/decision':>11} "
+            f"{'p95 ms':>7}  " + " ".join(f"{c:>10}" for c in ATARI_COLUMNS))
+    lines = ["Atari scores: c2c here (recorded champion), the baselines measured here (c2c baseline), each "
+             "champion's decision time, and the paper's table (its columns are the paper's)", head]
+    searching = []
     for game, values in PAPER_ATARI.items():
-        lines.append(f"{game:<14} {_n(ours.get(game), ''):>8} " + " ".join(f"{v:>10,}" for v in values))
+        r = runs.get(game)
+        c = r["champion"] if r else None
+        d = (c or {}).get("decision") or {}
+        b = measured.get(game, {})
+        mark = " searches" if d.get("searches") else ""
+        if mark:
+            searching.append(game)
+        lines.append(f"{game:<14} {_n(c['score'] if c else None, ''):>8} "
+                     f"{_n(b.get('random', {}).get('score'), ''):>11} {_n(b.get('ppo_100k', {}).get('score'), ''):>13} "
+                     f"{_ms(d.get('median_s')):>11} {_ms(d.get('p95_s')):>7}  "
+                     + " ".join(f"{v:>10,}" for v in values) + mark)
+    lines.append("random here: uniform random actions, median of 10 seeds; PPO@100k here: SB3 PPO CnnPolicy on "
+                 "4x84x84 frames, 100k env steps, CPU, median of 10 seeds; both on c2c's episode rules")
+    rx = result.get("reactivity")
+    if rx:
+        lines.append(f"decision time: median and p95 per state of the champion's own episode, contained "
+                     f"({rx['command']}, {rx['measured_at']}); 'searches': p95 over "
+                     f"{SEARCH_P95_S * 1e3:g} ms, a sign of search or lookahead, which the paper's rule forbids")
+    else:
+        lines.append("decision time: not measured (c2c results --measure-latency)")
     return "\n".join(lines)
 
 
@@ -277,15 +370,29 @@ def transfer_table(result: dict) -> str:
     t = result["transfer"]
     if t is None:
         return "Flappy transfer: no stored study (fixtures/transfer/flappy.json is absent)"
-    head = f"{'variant':<9} {'zero-shot':>9} " + " ".join(f"{m + ' refit':>16} {'env steps':>10}" for m in t["methods"])
-    lines = [f"Flappy Bird transfer (ticks survived, cap {t['cap']:,}; refit only where zero-shot fails)", head + "  paper"]
-    for r in t["rows"]:
-        cells = " ".join(f"{_n(r[m]['refit'], ''):>16} {_n(r[m]['env_steps']):>10}" for m in t["methods"])
-        lines.append(f"{r['variant']:<9} {r['zero_shot']:>9} {cells}  {r['paper'] or '-'}")
+    chs, first = t["champions"], t["methods"][0]
+    lines = [f"Flappy Bird transfer: ticks survived (cap {t['cap']:,}) by {len(chs)} champion(s): zero-shot, "
+             f"and where it fails '-> {first} refit (env steps)'"]
+    lines.append(f"{'variant':<9} " + " ".join(f"{c['name']:<26}" for c in chs) + " paper")
+    others = []
+    for i, variant in enumerate(r["variant"] for r in chs[0]["rows"]):
+        cells = []
+        for c in chs:
+            r = c["rows"][i]
+            cell = f"{r['zero_shot']:>5}"
+            if r[first]["refit"] is not None:
+                cell += f" -> {r[first]['refit']:>5} ({r[first]['env_steps']:,})"
+            cells.append(f"{cell:<26}")
+            others += [f"{c['name']} {variant}: {m} {r[m]['refit']} ({r[m]['env_steps']:,} env steps)"
+                       for m in c["methods"][1:] if r[m]["refit"] is not None]
+        lines.append(f"{variant:<9} " + " ".join(cells) + f" {chs[0]['rows'][i]['paper'] or '-'}")
+    if others:
+        lines.append("other refits: " + "; ".join(others))
     lines.append(PAPER_TRANSFER_SUMMARY)
-    if t["program_is_current_champion"] is False:
-        lines.append("note: the study's program differs from the current champion of the Flappy run "
-                     "(re-run `c2c transfer` to update it)")
+    stale = [c["name"] for c in chs if c["is_current_champion"] is False]
+    if stale:
+        lines.append(f"note: the studied program of {', '.join(stale)} is no longer its run's champion "
+                     f"(re-run: {t['command']})")
     return "\n".join(lines)
 
 
@@ -296,10 +403,12 @@ def continuous_table(result: dict) -> str:
     fresh = result["reevaluated"]
     tw = max(12, *(len(r["task"]) for r in rows))
     lines = ["Continuous control: stored champions (test median return) beside the paper's",
-             f"{'task':<{tw}} {'features':<16} {'return':>9} {'fit env steps':>13} {'paper':>9} {'paper steps':>11}"
+             f"{'task':<{tw}} {'features':<16} {'return':>9} {'displ. m':>9} {'fit env steps':>13} {'paper':>9} "
+             f"{'paper steps':>11}"
              + (f" {'fresh':>9}" if fresh else "") + "  label"]
     for r in rows:
-        line = (f"{r['task']:<{tw}} {r['features']:<16} {_n(r['test_median'], ',.2f'):>9} {_n(r['fit_env_steps']):>13} "
+        line = (f"{r['task']:<{tw}} {r['features']:<16} {_n(r['test_median'], ',.2f'):>9} "
+                f"{_n(r['displacement'], ',.2f'):>9} {_n(r['fit_env_steps']):>13} "
                 f"{_n(r['paper'], ',.2f'):>9} {_n(r['paper_env_steps']):>11}")
         if fresh:
             line += f" {_n((r['fresh'] or {}).get('test_median'), ',.2f'):>9}"
@@ -340,10 +449,19 @@ def add_arguments(parser) -> None:
     parser.add_argument("--reevaluate", action="store_true",
                         help="play every champion again from its stored program and show the fresh figure")
     parser.add_argument("--json", default=None, metavar="FILE", help="also write the full result as JSON")
+    parser.add_argument("--measure-latency", action="store_true",
+                        help="time every discrete champion's decisions now (as c2c latency does) and store them "
+                             "in fixtures/latency/champions.json; otherwise the stored timings are shown")
 
 
 def run_cli(args) -> int:
-    result = collect(reevaluate=args.reevaluate)
+    reactivity = None
+    if args.measure_latency:
+        from c2c.llm.store import atomic_write_json
+        reactivity = measure_reactivity()
+        REACTIVITY.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write_json(REACTIVITY, reactivity, allow_nan=False)
+    result = collect(reevaluate=args.reevaluate, reactivity=reactivity)
     print(table(result))
     if args.json:
         from c2c.llm.store import atomic_write_json

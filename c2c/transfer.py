@@ -6,8 +6,12 @@ numeric constants are refitted (:mod:`c2c.refit`) with no LLM call, and the
 refitted program is reported with the env steps the search spent and the
 constants it moved.
 
-    c2c transfer fixtures/runs/flappy --refit coordinate cma --cma-budget 400000 \\
-        --out fixtures/transfer/flappy.json
+    c2c transfer fixtures/runs/flappy fixtures/runs/flappy-2 fixtures/runs/flappy-3 \\
+        --refit coordinate cma --cma-budget 400000 --out fixtures/transfer/flappy.json
+
+Several programs (the paper studies three independently synthesized champions)
+are studied one after the other, each on every change; the stored file
+(format ``c2c-transfer-2``) keeps one entry per champion under ``champions``.
 """
 from __future__ import annotations
 
@@ -21,7 +25,7 @@ from c2c.envs.flappy import MAX_TICKS, VARIANTS
 from c2c.parallel import make_executor
 
 ALL_EIGHT = tuple(VARIANTS)
-FORMAT = "c2c-transfer-1"
+FORMAT = "c2c-transfer-2"                 # -1 held one program (its keys at the top level)
 PROGRAM_CHECK_TIME_S = 10.0
 
 
@@ -94,8 +98,9 @@ def load_program(path: str | Path) -> str:
 
 
 def add_arguments(parser) -> None:
-    parser.add_argument("program", metavar="RUN|PROGRAM",
-                        help="a run folder or run.json (its champion is used), or a .py program")
+    parser.add_argument("program", metavar="RUN|PROGRAM", nargs="+",
+                        help="one or more run folders or run.json files (each one's champion is used), "
+                             "or .py programs; each is studied on every change")
     parser.add_argument("--variants", nargs="+", default=list(ALL_EIGHT), choices=ALL_EIGHT, metavar="VARIANT",
                         help=f"dynamics changes to study (default all eight: {' '.join(ALL_EIGHT)})")
     parser.add_argument("--refit", nargs="+", default=["coordinate"], choices=_refit.METHODS,
@@ -110,7 +115,7 @@ def add_arguments(parser) -> None:
 
 def command(args) -> str:
     """The ``c2c transfer`` command line that regenerates these results."""
-    parts = ["c2c", "transfer", str(args.program)]
+    parts = ["c2c", "transfer", *(str(p) for p in args.program)]
     if list(args.variants) != list(ALL_EIGHT):
         parts += ["--variants", *args.variants]
     parts += ["--refit", *args.refit]
@@ -123,32 +128,47 @@ def command(args) -> str:
     return " ".join(shlex.quote(p) for p in parts)
 
 
+def champions(data: dict) -> list[dict]:
+    """The studied programs of a stored transfer file, old single-program files included."""
+    if data.get("format") == "c2c-transfer-1":
+        return [{"from": data["program"]["from"], "source": data["program"]["source"], "studies": data["studies"]}]
+    if data.get("format") != FORMAT:
+        raise ValueError(f"not a c2c transfer file (format {data.get('format')!r}, expected {FORMAT})")
+    return data["champions"]
+
+
 def run_cli(args) -> int:
     from c2c.program import ProgramError
-    try:
-        source = load_program(args.program)
-    except (OSError, ValueError, ProgramError) as e:
-        print(f"c2c transfer: {args.program}: {e}", file=sys.stderr)
-        return 2
+    sources = []
+    for program in args.program:
+        try:
+            sources.append(load_program(program))
+        except (OSError, ValueError, ProgramError) as e:
+            print(f"c2c transfer: {program}: {e}", file=sys.stderr)
+            return 2
     budgets = {m: (args.cma_budget if m == "cma" and args.cma_budget else args.budget) for m in args.refit}
     if "cma" in budgets and budgets["cma"] is None:
         print("c2c transfer: --refit cma needs --budget or --cma-budget (env steps per cell)", file=sys.stderr)
         return 2
-    out = {"format": FORMAT, "command": command(args),
-           "program": {"from": str(args.program), "source": source}, "studies": {}}
+    out = {"format": FORMAT, "command": command(args), "champions": []}
     executor = make_executor("process", args.workers)
     try:
-        for method in args.refit:
-            study = transfer(source, args.variants, method, budget=budgets[method], executor=executor)
-            out["studies"][method] = study
-            print(table(study) + "\n")
-    except ProgramError as e:
-        print(f"c2c transfer: {args.program}: {e}", file=sys.stderr)
-        return 2
+        for program, source in zip(args.program, sources):
+            entry = {"from": str(program), "source": source, "studies": {}}
+            for method in args.refit:
+                try:
+                    study = transfer(source, args.variants, method, budget=budgets[method], executor=executor)
+                except ProgramError as e:
+                    print(f"c2c transfer: {program}: {e}", file=sys.stderr)
+                    return 2
+                entry["studies"][method] = study
+                print(f"{program}\n{table(study)}\n")
+            out["champions"].append(entry)
+            if args.out:                     # written after every champion: an interrupted study keeps its part
+                from c2c.llm.store import atomic_write_json
+                atomic_write_json(args.out, out, ensure_ascii=False)
     finally:
         executor.close()
     if args.out:
-        from c2c.llm.store import atomic_write_json
-        atomic_write_json(args.out, out, ensure_ascii=False)
         print(f"wrote {args.out}")
     return 0

@@ -104,3 +104,27 @@ def test_fit_is_deterministic_from_its_seed():
     b = ars.fit(ars.ARSConfig(iterations=5, probe_every=5, seed=7), 1, 2, _toy_play(target, []))
     c = ars.fit(ars.ARSConfig(iterations=5, probe_every=5, seed=8), 1, 2, _toy_play(target, []))
     assert np.array_equal(a.W, b.W) and not np.array_equal(a.W, c.W)
+
+
+def _sigterm_is_default(_):
+    import signal
+    return signal.getsignal(signal.SIGTERM) == signal.SIG_DFL
+
+
+def test_pool_workers_end_quietly_on_sigterm_whatever_handler_the_command_set(capfd):
+    """c2c maps SIGTERM to KeyboardInterrupt; the pool's workers must not inherit that, or close() hangs."""
+    import signal
+    import time
+
+    from c2c import parallel
+    from c2c.cli import _terminate
+    previous = signal.signal(signal.SIGTERM, _terminate)
+    try:
+        pool = parallel.make_executor("process", 2)
+        assert pool.map(_sigterm_is_default, [(i,) for i in range(4)]) == [True] * 4
+        t0 = time.perf_counter()
+        pool.close()
+        assert time.perf_counter() - t0 < 10
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert "KeyboardInterrupt" not in capfd.readouterr().err

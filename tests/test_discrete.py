@@ -145,3 +145,35 @@ def test_feedback_columns_are_the_most_changing():
     rows = [{"state": {"ball": [[i, 5]], "player": [[1, i % 2]], "score": [0]}} for i in range(10)]
     assert flatten(rows[3]["state"]) == {"ball.x": 3, "ball.y": 5, "player.x": 1, "player.y": 1}
     assert most_changing(rows, 2) == ["ball.x", "player.y"]
+
+
+def _shipped_discrete_runs():
+    from pathlib import Path
+
+    from c2c.runs import RunRecord
+    root = Path(__file__).resolve().parents[1] / "fixtures" / "runs"
+    return [p.parent for p in sorted(root.glob("*/run.json")) if RunRecord.load(p)["kind"] == "discrete"]
+
+
+@pytest.mark.parametrize("run", _shipped_discrete_runs(), ids=lambda p: p.name)
+def test_every_shipped_run_rebuilds_its_first_request_and_has_every_cassette(run):
+    """The first prompt is rebuilt from the run's protocol byte for byte (so its key), and every
+    exchange of the run is in the shipped store: `c2c replay RUN` can replay it offline."""
+    from c2c import prompts
+    from c2c.envs import make
+    from c2c.llm import Request
+    from c2c.runs import RunRecord
+    rec = RunRecord.load(run)
+    p = rec["protocol"]
+    config = Config(**{k: p[k] for k in Config.__dataclass_fields__ if k in p})
+    env = make(config.game, **config.env_options)
+    raw_state, _ = env.reset(seed=config.seed)
+    prompt = build_prompt(game=config.game, actions=tuple(env.action_space.names),
+                          fallback=prompts.facts(config.game).fallback, controller=None, transitions=None,
+                          raw_state=raw_state)
+    env.close()
+    first = Request.user(prompt, model=config.model, max_tokens=config.max_tokens, sample=config.sample)
+    assert first.key == rec["exchanges"][0]["key"]
+    store = CassetteStore()
+    assert all(store.path(e["key"]).is_file() for e in rec["exchanges"])
+    assert rec["status"] == "complete" and len(rec["exchanges"]) == len(rec.episodes) == config.episodes

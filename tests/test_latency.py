@@ -115,10 +115,10 @@ def test_ppo_skips_cleanly_without_torch(monkeypatch):
     monkeypatch.setitem(sys.modules, "torch", None)       # `import torch` now raises ImportError
     monkeypatch.setitem(sys.modules, "stable_baselines3", None)
     why = latency.ppo_missing()
-    assert why and "PPO skipped" in why and ".[ppo]" in why
+    assert why and "stable-baselines3" in why and ".[ppo]" in why
     rows = latency.ppo_rows(states=5, repeats=1)
     assert [r["source"] for r in rows] == ["skipped", "skipped"]
-    assert all(r["median_s"] is None and r["note"] == why for r in rows)
+    assert all(r["median_s"] is None and r["note"] == f"PPO skipped: {why}" for r in rows)
     controller = {"name": "c", "kind": "controller", "source": "measured", "median_s": 1e-6, "p5_s": 1e-6,
                   "p95_s": 1e-6}
     assert latency.ratios([controller, *rows]) == []

@@ -19,10 +19,7 @@ from c2c.runs import RunRecord
 MODEL = "claude-haiku-4-5"
 ME = "test-answerer-1"
 SHIPPED = Path(__file__).resolve().parents[1] / "cassettes"
-# The six Breakout replies (rounds 15-20) that are longer than their request's max_tokens=4000
-OVER_LIMIT = {"v1-6a32ed19050b907b5277ed8672829c97", "v1-ad074ae1b74aaeb97590986044c1bc5e",
-              "v1-0110dc183ddc7d941e6a7d37c9f28270", "v1-d2580026db1a616a389ea2a99904ce21",
-              "v1-84791131217eb97a864c03cfa5b8c14a", "v1-d382833214b45b788cef496ffabb1449"}
+
 
 
 def req(prompt="Write a policy.", **kw):
@@ -309,18 +306,12 @@ def test_shipped_cassettes_verify():
     assert out.stdout.startswith("ok: ") and "BAD" not in out.stdout + out.stderr
 
 
-def test_verify_reports_the_six_breakout_replies_over_their_limit():
-    store = CassetteStore(SHIPPED)
-    assert store.verify() == []                                  # integrity is intact ...
-    found = store.limit_findings()                               # ... but these six could not be API replies
-    assert {Path(line.split(":")[0]).stem for line in found} == OVER_LIMIT
-    assert all("max_tokens is 4000" in line and "not marked truncated" in line for line in found)
-    out = c2c("llm", "verify")
-    listed = [line for line in out.stdout.splitlines() if line.startswith("OVER ")]
-    assert len(listed) == 6 and all(any(k in line for k in OVER_LIMIT) for line in listed)
-    assert "over the request's limit: 6 cassette(s)" in out.stdout
+def test_every_shipped_reply_is_within_its_requests_limit():
+    """Breakout was re-recorded under the enforced max_tokens: no shipped reply is one the API could not give."""
+    assert CassetteStore(SHIPPED).limit_findings() == []
     strict = c2c("llm", "verify", "--strict")
-    assert strict.returncode == 1
+    assert strict.returncode == 0, strict.stdout + strict.stderr
+    assert "OVER " not in strict.stdout
 
 
 def test_every_shipped_key_is_recomputed_from_its_stored_request():
@@ -582,8 +573,13 @@ def test_results_show_who_answered_beside_the_model_asked(tmp_path):
     assert "claude-opus-4-1 (helper) (1 calls)" in text and MODEL in text
 
 
-def test_results_say_the_shipped_runs_were_answered_by_unknown_manual():
+def test_results_say_who_answered_every_shipped_run():
+    """Runs stored before answered_by was kept say "unknown (manual)"; newer ones name the answerer."""
     from c2c import results
     for path in results.discrete_paths():
         row = results.discrete_row(path)
-        assert row["answered_by"] == {"unknown (manual)": row["total_calls"]}
+        assert sum(row["answered_by"].values()) == row["total_calls"]
+        if row["name"] in ("pong", "flappy"):                    # recorded before answered_by existed
+            assert row["answered_by"] == {"unknown (manual)": row["total_calls"]}
+        else:
+            assert "unknown (manual)" not in row["answered_by"] and all(row["answered_by"])

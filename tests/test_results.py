@@ -39,28 +39,34 @@ def test_discrete_rows_are_read_from_the_run_records(collected, name):
 def test_tables_label_the_paper_and_flag_estimated_tokens(collected):
     text = results.table(collected)
     for row in collected["discrete"]:
-        assert row["game"] in text
+        assert row["name"] in text
         if row["paper"]:
             assert row["paper"]["text"] in text
     if any(r["tokens_estimated"] for r in collected["discrete"]):
         assert "* estimated token counts" in text
-    assert "all other columns are the paper's" in text
+    assert "its columns are the paper's" in text
     json.dumps(collected)
 
 
 @pytest.mark.skipif(not results.TRANSFER.is_file(), reason="no stored transfer study")
 def test_transfer_table_reads_the_study(collected):
+    from c2c import transfer
     study = json.loads(results.TRANSFER.read_text(encoding="utf-8"))
     t = collected["transfer"]
-    assert t["methods"] == list(study["studies"])
-    for method, s in study["studies"].items():
-        for r in s["rows"]:
-            mine = next(x for x in t["rows"] if x["variant"] == r["variant"])
-            assert mine["zero_shot"] == r["zero_shot"]
-            assert mine[method] == {"refit": r["refit"], "env_steps": r["env_steps"]}
-    inverted = next(x for x in t["rows"] if x["variant"] == "inverted")
-    assert inverted["paper"] == results.PAPER_TRANSFER["inverted"]
-    assert "paper: " in results.transfer_table(collected)
+    stored = transfer.champions(study)
+    assert len(t["champions"]) == len(stored) >= 1
+    for mine, theirs in zip(t["champions"], stored):
+        assert mine["methods"] == list(theirs["studies"]) and mine["from"] == theirs["from"]
+        for method, s in theirs["studies"].items():
+            for r in s["rows"]:
+                row = next(x for x in mine["rows"] if x["variant"] == r["variant"])
+                assert row["zero_shot"] == r["zero_shot"]
+                assert row[method] == {"refit": r["refit"], "env_steps": r["env_steps"], "moved": r["moved"]}
+        assert len(mine["rows"]) == 8
+        inverted = next(x for x in mine["rows"] if x["variant"] == "inverted")
+        assert inverted["paper"] == results.PAPER_TRANSFER["inverted"]
+    text = results.transfer_table(collected)
+    assert "paper: " in text and all(c["name"] in text for c in t["champions"])
 
 
 def test_continuous_rows_read_the_stored_champions(collected):

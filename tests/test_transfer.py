@@ -57,9 +57,37 @@ def test_cli_writes_the_results_and_the_command(tmp_path, champion, capsys):
     assert transfer.run_cli(args) == 0
     data = json.loads(out.read_text())
     assert data["command"].startswith("c2c transfer ") and "--budget 30000" in data["command"]
-    row = data["studies"]["coordinate"]["rows"][0]
+    assert data["format"] == transfer.FORMAT and len(data["champions"]) == 1
+    assert data["champions"][0]["from"] == str(prog) and data["champions"][0]["source"] == champion
+    row = data["champions"][0]["studies"]["coordinate"]["rows"][0]
     assert row["variant"] == "narrow" and row["refit"] > row["zero_shot"]
     assert "narrow" in capsys.readouterr().out
+
+
+def test_several_programs_are_each_studied_and_a_bad_one_is_named(tmp_path, champion, capsys):
+    first, second, bad = tmp_path / "a.py", tmp_path / "b.py", tmp_path / "bad.py"
+    first.write_text(champion)
+    second.write_text(champion.replace("def policy", "LABEL = 2\n\ndef policy", 1))
+    bad.write_text("def policy(state):\n    return __import__('os')\n")
+    parser = argparse.ArgumentParser()
+    transfer.add_arguments(parser)
+    out = tmp_path / "t.json"
+    args = parser.parse_args([str(first), str(second), "--variants", "heavy", "--workers", "1", "--out", str(out)])
+    assert transfer.run_cli(args) == 0
+    data = json.loads(out.read_text())
+    assert [c["from"] for c in data["champions"]] == [str(first), str(second)]
+    assert all(c["studies"]["coordinate"]["rows"][0]["variant"] == "heavy" for c in data["champions"])
+    assert data["command"].startswith(f"c2c transfer {first} {second} ")
+    args = parser.parse_args([str(first), str(bad), "--variants", "heavy", "--workers", "1"])
+    assert transfer.run_cli(args) == 2 and str(bad) in capsys.readouterr().err
+
+
+def test_an_old_single_program_file_still_reads():
+    old = {"format": "c2c-transfer-1", "command": "c2c transfer x", "program": {"from": "x", "source": "s"},
+           "studies": {"coordinate": {"rows": []}}}
+    assert transfer.champions(old) == [{"from": "x", "source": "s", "studies": {"coordinate": {"rows": []}}}]
+    with pytest.raises(ValueError, match="not a c2c transfer file"):
+        transfer.champions({"format": "nope"})
 
 
 def test_cli_refuses_cma_without_a_budget(tmp_path, champion, capsys):
@@ -74,7 +102,7 @@ def test_stored_study_is_consistent():
     path = ROOT / "fixtures/transfer/flappy.json"
     data = json.loads(path.read_text())
     assert data["command"].startswith("c2c transfer ")
-    for study in data["studies"].values():
+    for study in (s for ch in transfer.champions(data) for s in ch["studies"].values()):
         assert [r["variant"] for r in study["rows"]] == list(transfer.ALL_EIGHT)
         for r in study["rows"]:
             assert (r["refit"] is None) == (r["zero_shot"] == study["cap"])
