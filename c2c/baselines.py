@@ -56,15 +56,15 @@ def make_game(game: str, render: bool = False):
     return make(game, render_mode="rgb_array") if render else make(game)
 
 
-def play(env, choose: Callable[[Any], str], *, max_decisions: int | None = None) -> dict:
-    """One episode of ``env`` under ``choose(observation) -> action name``; score, ticks."""
+def play(env, choose: Callable[[Any], Any]) -> dict:
+    """One episode of ``env`` under ``choose(observation) -> action``; its score and ticks."""
     obs, info = env.reset()
     score, ticks = 0.0, 0
     while True:
         obs, reward, terminated, truncated, info = env.step(choose(obs))
         score += float(reward)
         ticks += 1
-        if terminated or truncated or (max_decisions is not None and ticks >= max_decisions):
+        if terminated or truncated:
             break
     return {"score": _number(info.get("score", score)), "ticks": ticks}
 
@@ -138,11 +138,9 @@ def train_ppo(game: str, steps: int = PPO_STEPS, seed: int = 0, log: Callable[[s
     why = ppo_missing()
     if why:
         raise BaselineError(why)
-    import torch
     from stable_baselines3 import PPO
-    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack, VecTransposeImage  # noqa: F401
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecFrameStack
 
-    torch.set_num_threads(max(1, torch.get_num_threads()))
     s = PPO_SETTINGS
     vec = VecFrameStack(DummyVecEnv([lambda: frame_env(game) for _ in range(s["n_envs"])]), STACK,
                         channels_order="first")
@@ -173,15 +171,7 @@ def evaluate_ppo(model, game: str, seeds: Sequence[int] = SEEDS) -> list[dict]:
             action, _ = model.predict(stack[None], deterministic=False)
             return int(action[0])
 
-        obs, info = env.reset()
-        score, ticks = 0.0, 0
-        while True:
-            obs, reward, terminated, truncated, info = env.step(choose(obs))
-            score += reward
-            ticks += 1
-            if terminated or truncated:
-                break
-        episodes.append({"score": _number(info.get("score", score)), "ticks": ticks})
+        episodes.append(play(env, choose))
     env.close()
     return episodes
 

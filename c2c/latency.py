@@ -153,6 +153,13 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
             "score": ep["score"], "ticks": ep["ticks"]}
 
 
+def time_discrete_champion(run: str | Path, states: int = DEFAULT_STATES,
+                           repeats: int = DEFAULT_REPEATS) -> tuple[dict, list[float]]:
+    """A run's champion with its states (:func:`discrete_champion`) and its per-state timings."""
+    ch = discrete_champion(run, states)
+    return ch, time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats)
+
+
 TIMING_LIMIT_S = 600.0        # one program's timings, in its contained child
 
 
@@ -450,9 +457,8 @@ def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bo
     rows, mujoco_states, played_discrete, played_continuous = [], None, [], []
     for path in discrete_runs(runs):
         log(f"playing the champion of {path} to collect its states")
-        ch = discrete_champion(path, states)
+        ch, per_state = time_discrete_champion(path, states, repeats)
         played_discrete.append(ch)
-        per_state = time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats)
         rows.append(row(f"{ch['game']} champion policy(state)", per_state, repeats,
                         note=f"{ch['run']}; object API included; timed in a contained child; "
                              f"episode score {ch['score']}, {ch['ticks']} ticks"))

@@ -254,15 +254,15 @@ def atari_baselines(root: Path = BASELINES) -> dict:
     return out
 
 
-def measure_reactivity(runs: Path = RUNS, states: int = 300, repeats: int = 5) -> dict:
+def measure_reactivity(runs: Path = RUNS, states: int | None = None, repeats: int | None = None) -> dict:
     """Each discrete champion's decision time now, as ``c2c latency`` measures it (contained, per state)."""
     import datetime
     import platform
     from c2c import latency
+    states, repeats = states or latency.DEFAULT_STATES, repeats or latency.DEFAULT_REPEATS
     rows = {}
     for path in latency.discrete_runs(runs):
-        ch = latency.discrete_champion(path, states)
-        per_state = latency.time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats)
+        ch, per_state = latency.time_discrete_champion(path, states, repeats)
         rows[Path(path).parent.name] = {"game": ch["game"], **latency.summarize(per_state),
                                         "states": len(per_state), "repeats": repeats}
     return {"format": "c2c-reactivity-1", "limit_s": SEARCH_P95_S, "states": states, "repeats": repeats,
