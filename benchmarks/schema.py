@@ -1,10 +1,15 @@
 """Cost of the object API against a dict-only controller, on a Pong-like state.
 
-Times, per call (perf_counter_ns over blocks of many calls, median over blocks):
+Times, per call (CPU time of this thread over blocks of many calls, median over
+blocks; CPU time rather than wall time so that other jobs on a shared machine do
+not count):
   (a) a dict-only Pong decision: read the ball's and the player's y from the lists;
   (b) the same decision through ``objects(state)`` and two ``get()`` calls;
   (c) building ``objects(state)`` and the two ``get()`` calls alone;
-and an empty call for the loop and call overhead. Prints microseconds per call and (b)/(a).
+  (d) on a Breakout-like state of 60 blocks: the lowest block, from the raw lists;
+  (e) the same through ``objects(state).all("block")``;
+and an empty call for the loop and call overhead. Prints microseconds per call,
+(b)/(a), and what the object API adds: (b) - (a) per decision, (e) - (d) per block.
 
     /work/venv/bin/python benchmarks/schema.py [--quick]
 """
@@ -27,6 +32,16 @@ PONG_STATE = {
     "ball": [[80.0, 120.5]], "ball_size": [[2, 4]], "ball_velocity": [[2, -1]],
     "score": [3], "won": False, "lost": False,
 }
+
+
+BLOCKS_STATE = {
+    "player": [[80.0, 190.0]], "player_size": [[16, 4]], "player_velocity": [[1, 0]],
+    "ball": [[60.0, 120.0]], "ball_size": [[2, 4]], "ball_velocity": [[1, 2]],
+    "block": [[12.0 + 8 * (i % 15), 60.0 + 6 * (i // 15)] for i in range(60)],
+    "block_size": [[8, 6]] * 60, "block_velocity": [[0, 0]] * 60,
+    "score": [12], "won": False, "lost": False,
+}
+N_BLOCKS = len(BLOCKS_STATE["block"])
 
 
 def empty_call(state: dict) -> str:
@@ -65,17 +80,34 @@ def build_and_get(state: dict) -> None:
     objs.get("player")
 
 
-def time_per_call_ns(functions: list, calls: int, blocks: int) -> dict:
-    """Median nanoseconds per call of each function; blocks of the functions are interleaved."""
+def dict_lowest_block(state: dict) -> float:
+    """(d) The largest y among the blocks, from the raw lists."""
+    lowest = -1.0
+    for x, y in state["block"]:
+        if y > lowest:
+            lowest = y
+    return lowest
+
+
+def objects_lowest_block(state: dict) -> float:
+    """(e) The same through the object API."""
+    lowest = -1.0
+    for block in objects(state).all("block"):
+        if block.y > lowest:
+            lowest = block.y
+    return lowest
+
+
+def time_per_call_ns(functions: list, state: dict, calls: int, blocks: int) -> dict:
+    """Median CPU nanoseconds per call of each function; blocks of the functions are interleaved."""
     samples = {f.__name__: [] for f in functions}
-    state = PONG_STATE
     loop = range(calls)
     for _ in range(blocks):
         for f in functions:
-            start = time.perf_counter_ns()
+            start = time.thread_time_ns()
             for _ in loop:
                 f(state)
-            samples[f.__name__].append((time.perf_counter_ns() - start) / calls)
+            samples[f.__name__].append((time.thread_time_ns() - start) / calls)
     return {name: statistics.median(values) for name, values in samples.items()}
 
 
@@ -87,11 +119,14 @@ def main() -> None:
     blocks = QUICK_BLOCKS if args.quick else BLOCKS
 
     assert dict_decision(PONG_STATE) == objects_decision(PONG_STATE) == "down"
+    assert dict_lowest_block(BLOCKS_STATE) == objects_lowest_block(BLOCKS_STATE) == 78.0
     functions = [empty_call, dict_decision, objects_decision, build_and_get]
-    time_per_call_ns(functions, calls // 10 or 1, 1)  # warm up
-    ns = time_per_call_ns(functions, calls, blocks)
+    time_per_call_ns(functions, PONG_STATE, calls // 10 or 1, 1)  # warm up
+    ns = time_per_call_ns(functions, PONG_STATE, calls, blocks)
+    many = [dict_lowest_block, objects_lowest_block]
+    ns.update(time_per_call_ns(many, BLOCKS_STATE, calls // 20 or 1, blocks))
 
-    print(f"{blocks} blocks of {calls} calls, median of blocks, microseconds per call")
+    print(f"{blocks} blocks of {calls} calls, median of blocks, CPU microseconds per call")
     print(f"  empty call (overhead)                 {ns['empty_call'] / 1000:8.3f} us")
     print(f"  (a) dict-only decision                {ns['dict_decision'] / 1000:8.3f} us")
     print(f"  (b) decision through objects(state)   {ns['objects_decision'] / 1000:8.3f} us")
@@ -100,6 +135,10 @@ def main() -> None:
     print(f"  ratio (b)/(a)                         {ratio:8.2f}")
     added = (ns["objects_decision"] - ns["dict_decision"]) / 1000
     print(f"  added by the object API, (b) - (a)    {added:8.3f} us")
+    print(f"  (d) lowest of {N_BLOCKS} blocks, raw lists      {ns['dict_lowest_block'] / 1000:8.3f} us")
+    print(f"  (e) lowest of {N_BLOCKS} blocks, objects()      {ns['objects_lowest_block'] / 1000:8.3f} us")
+    per_block = (ns["objects_lowest_block"] - ns["dict_lowest_block"]) / N_BLOCKS / 1000
+    print(f"  added per block, ((e) - (d)) / {N_BLOCKS}      {per_block:8.3f} us")
 
 
 if __name__ == "__main__":

@@ -205,6 +205,8 @@ def cmd_synthesize(args) -> int:
     from c2c.discrete import Config
     from c2c.llm import LLM
     options = json.loads(args.env_options) if args.env_options else {}
+    if args.conventions:
+        options["conventions"] = args.conventions
     config = Config(game=args.game, episodes=args.episodes, model=args.model, seed=args.seed, env_options=options,
                     sample=args.sample)
     out = Path(args.out or f"runs/{args.game}-s{args.seed}" + (f"-r{args.sample}" if args.sample else ""))
@@ -312,6 +314,8 @@ def cmd_eval(args) -> int:
         print(f"c2c eval: {path}: {e}", file=sys.stderr)
         return 2
     options = {"variant": args.variant} if args.variant else {}
+    if args.conventions:
+        options["conventions"] = args.conventions
     env = make(args.env, **options)
     limits = (sandbox.Limits(time_s=args.time_limit) if args.time_limit else sandbox.Limits.for_cap(episode_cap(env)))
     fallback = facts(args.env).fallback
@@ -322,6 +326,16 @@ def cmd_eval(args) -> int:
                                                         "lost" if ep["lost"] else "ended")
         print(f"{seed:>6} {ep['score']!s:>8} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {end}")
     return 0
+
+
+def add_conventions_argument(p: argparse.ArgumentParser) -> None:
+    """--conventions: c2c's documented state schema, or the reference implementation's (Atari)."""
+    from c2c.schema import CONVENTIONS
+    p.add_argument("--conventions", choices=CONVENTIONS, default=None,
+                   help="Atari observations: c2c (default; box centres, velocities per decision) or reference "
+                        "(the reference implementation's: top-left corners, last-frame velocities, its episode "
+                        "rules and object API), to run controllers written for it; Flappy Bird is the same "
+                        "under both")
 
 
 def add_provider_arguments(p: argparse.ArgumentParser) -> None:
@@ -434,6 +448,7 @@ def build_parser() -> argparse.ArgumentParser:
                          "for fresh replies to the same prompts and records distinct cassettes")
     sy.add_argument("--out", default=None, help="run folder (default runs/GAME-sSEED)")
     sy.add_argument("--env-options", default=None, help="JSON dict of env options, e.g. '{\"variant\": \"heavy\"}'")
+    add_conventions_argument(sy)
     sy.set_defaults(func=cmd_synthesize)
     rp = command("replay", "re-run a recorded run from its cassettes; check every episode reproduces")
     rp.add_argument("run", help="a run folder or its run.json")
@@ -446,6 +461,7 @@ def build_parser() -> argparse.ArgumentParser:
     ev.add_argument("--seeds", type=int, nargs="+", default=[42])
     ev.add_argument("--time-limit", type=float, default=None, metavar="S",
                     help="seconds per episode (default: 30 s plus 5 ms per decision of the episode cap)")
+    add_conventions_argument(ev)
     ev.set_defaults(func=cmd_eval)
     dr = command("doctor", "which containment layers hold on this machine, shown by a probe child")
     dr.set_defaults(func=cmd_doctor)

@@ -20,6 +20,7 @@ END_WORDS = {
     "life_lost": "ended when the first life was lost",
     "game_over": "ended at game over",
     "frame_limit": "stopped at the emulator's frame limit",
+    "timer": "ended when the game's clock ran out",
     "ceiling": "ended when the bird hit the ceiling",
     "ground": "ended when the bird hit the ground",
     "pipe": "ended when the bird hit a pipe",

@@ -150,23 +150,29 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
     if ep["stopped"]:
         raise RuntimeError(f"{rec.path}: the champion's episode was stopped: {ep['stopped']['message']}")
     return {"game": p["game"], "run": str(rec.path), "source": source, "states": ep["states"],
-            "score": ep["score"], "ticks": ep["ticks"]}
+            "score": ep["score"], "ticks": ep["ticks"], "conventions": p["env_options"].get("conventions", "c2c")}
 
 
 def time_discrete_champion(run: str | Path, states: int = DEFAULT_STATES,
                            repeats: int = DEFAULT_REPEATS) -> tuple[dict, list[float]]:
     """A run's champion with its states (:func:`discrete_champion`) and its per-state timings."""
     ch = discrete_champion(run, states)
-    return ch, time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats)
+    return ch, time_program(ch["source"], "policy", [[s] for s in ch["states"]], repeats,
+                            conventions=ch["conventions"])
 
 
 TIMING_LIMIT_S = 600.0        # one program's timings, in its contained child
 
 
-def _time_program(source: str, entry: str, args: list, repeats: int) -> list[float]:
-    """Runs in a contained child: load the program, time it on every argument tuple."""
+def _time_program(source: str, entry: str, args: list, repeats: int, conventions: str = "c2c") -> list[float]:
+    """Runs in a contained child: load the program, time it on every argument tuple.
+
+    A policy finds the object API of ``conventions`` in scope, as when it played.
+    """
     from c2c import program
-    fn = program.load(source, entry).fn
+    from c2c.schema import objects_for
+    extras = {"objects": objects_for(conventions)} if entry == "policy" else None
+    fn = program.load(source, entry, extras=extras).fn
     if entry == "policy":
         return time_per_state(fn, [a[0] for a in args], repeats)
     return time_per_state(lambda a: fn(a[0], a[1]), args, repeats)
@@ -181,9 +187,10 @@ def timed_contained(target: Callable[..., list], *args: Any) -> list[float]:
     return outcome.value
 
 
-def time_program(source: str, entry: str, args: Sequence[Sequence], repeats: int = DEFAULT_REPEATS) -> list[float]:
+def time_program(source: str, entry: str, args: Sequence[Sequence], repeats: int = DEFAULT_REPEATS,
+                 conventions: str = "c2c") -> list[float]:
     """``source``'s ``entry`` timed on each argument tuple, in a contained child."""
-    return timed_contained(_time_program, source, entry, [list(a) for a in args], repeats)
+    return timed_contained(_time_program, source, entry, [list(a) for a in args], repeats, conventions)
 
 
 # ----------------------------------------------------------------------------- continuous champions
@@ -374,7 +381,8 @@ def child_programs(discrete: Sequence[dict], continuous: Sequence[dict]) -> list
     :func:`continuous_champion` (the raw-observation baselines have no program and are left out).
     """
     out = [{"name": f"{ch['game']} champion policy(state)", "kind": "controller", "entry": "policy",
-            "source": ch["source"], "args": [[s] for s in ch["states"]]} for ch in discrete]
+            "source": ch["source"], "args": [[s] for s in ch["states"]],
+            "conventions": ch.get("conventions", "c2c")} for ch in discrete]
     for ch in continuous:
         if ch.get("source") is not None:
             out.append({"name": f"{ch['task']} feature map phi(o, t) only", "kind": "feature map", "entry": "terms",
@@ -396,7 +404,8 @@ def python_rows(python: str, programs: Sequence[dict], repeats: int = DEFAULT_RE
     def all_skipped(why: str) -> list[dict]:
         return [dict(skipped(f"{p['name']} [{python}]", p["kind"], why), python={"executable": python})
                 for p in programs]
-    job = json.dumps({"repeats": repeats, "programs": [{k: p[k] for k in ("entry", "source", "args")}
+    job = json.dumps({"repeats": repeats, "programs": [{**{k: p[k] for k in ("entry", "source", "args")},
+                                                         "conventions": p.get("conventions", "c2c")}
                                                         for p in programs]})
     try:
         done = subprocess.run([python, "-c", _CHILD, str(ROOT)], input=job, capture_output=True, text=True,
@@ -423,7 +432,7 @@ def _time_in_child() -> None:
     per_state = []
     for p in job["programs"]:
         program.check(p["source"], p["entry"], 1 if p["entry"] == "policy" else 2)
-        per_state.append(time_program(p["source"], p["entry"], p["args"], job["repeats"]))
+        per_state.append(time_program(p["source"], p["entry"], p["args"], job["repeats"], p.get("conventions", "c2c")))
     json.dump({**this_interpreter(), "per_state_ns": per_state}, sys.stdout)
 
 

@@ -289,6 +289,16 @@ def default_extras(entry: str) -> dict[str, Any]:
     return {}
 
 
+def policy_extras(env=None) -> dict[str, Any]:
+    """What a policy finds in scope when it plays ``env``: the object API of the env's conventions.
+
+    Atari envs made with ``conventions="reference"`` give the reference's object API
+    (:class:`c2c.schema.ReferenceObjects`); every other env, and ``env=None``, c2c's.
+    """
+    from c2c.schema import objects
+    return {"objects": getattr(getattr(env, "unwrapped", env), "object_api", objects)}
+
+
 @dataclass
 class Program:
     """A checked, loaded program: its source, its entry function, and its content digest."""

@@ -126,6 +126,8 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
     watch = sandbox.WATCH
     start = time.perf_counter()
     try:
+        if getattr(env.unwrapped, "probe_before_episode", False):
+            _probe(policy, state, watch)
         while not (terminated or truncated):
             before = copy_state(state)
             raised = False
@@ -170,10 +172,31 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
     wall = time.perf_counter() - start
     if len(visited) > keep_states:
         visited = [visited[i * len(visited) // keep_states] for i in range(keep_states)]
-    return episode(seed=seed, score=_score(state), total_return=total_reward, ticks=ticks, terminated=terminated,
+    # The env's own score where it reports one (under the reference conventions, Pong's state
+    # holds own points only, its score is own minus the opponent's).
+    score = info["score"] if "score" in info else _score(state)
+    return episode(seed=seed, score=score, total_return=total_reward, ticks=ticks, terminated=terminated,
                    truncated=truncated, won=state.get("won", False), lost=state.get("lost", False),
                    end=info.get("end"), errors=errors.to_list(), fallbacks=fallbacks, stopped=stopped,
                    last=list(last), states=visited, wall_s=wall)
+
+
+def _probe(policy: Callable[[dict], Any], state: dict, watch) -> None:
+    """Call the policy once on a copy of the reset state, as the reference's runner did before an episode.
+
+    Only a program that keeps state between calls can tell. Its action and any
+    exception it raises are discarded (the reference's handling of a failing probe
+    is not documented); the decision watchdog applies as to any decision.
+    """
+    watch.since = time.monotonic()
+    try:
+        policy(copy_state(state))
+    except MemoryError:
+        raise
+    except Exception:
+        pass
+    finally:
+        watch.since = 0.0
 
 
 def _show(value: Any) -> str:
@@ -195,7 +218,7 @@ def _score(state: dict) -> float:
 def _play_in_child(program_source: str, env, seed, fallback, keep_last, keep_states):
     from c2c import program
     try:
-        policy = program.load(program_source, "policy")
+        policy = program.load(program_source, "policy", extras=program.policy_extras(env))
     except program.ProgramError as e:
         return episode(seed=seed, stopped={"kind": "error", "message": f"ProgramError: {e}"})
     return play_episode(policy, env, seed=seed, fallback=fallback, keep_last=keep_last, keep_states=keep_states)

@@ -19,14 +19,23 @@ import numbers
 from typing import Any, Iterator, Sequence
 
 __all__ = [
+    "CONVENTIONS",
     "ENTITY_SUFFIXES",
     "META_KEYS",
     "OBJECT_API_TEXT",
     "Obj",
     "Objects",
+    "ReferenceObj",
+    "ReferenceObjects",
     "objects",
+    "objects_for",
+    "reference_objects",
     "split_key",
 ]
+
+#: The two state conventions (see :mod:`c2c.envs.atari`): c2c's documented schema, and the
+#: reference implementation's, with the object API its programs saw.
+CONVENTIONS = ("c2c", "reference")
 
 #: Field suffixes of per-entity keys: ``ball_size``, ``ball_velocity``, ``ball_orientation``.
 ENTITY_SUFFIXES = ("size", "velocity", "orientation")
@@ -316,6 +325,88 @@ class Objects:
 def objects(state: dict) -> Objects:
     """Read ``state`` (a dict in the c2c schema) as a collection of boxes; see OBJECT_API_TEXT."""
     return Objects(state)
+
+
+class ReferenceObj(Obj):
+    """An :class:`Obj` with the box tests of the reference implementation's object API.
+
+    ``touches`` is strict (``<``, not ``<=``); ``approaching`` looks at ``other``'s
+    velocity only: it is True when ``other`` moves towards this object's centre,
+    ``(other.x - x) * other.dx + (other.y - y) * other.dy < 0``. The reference
+    provides ``past`` without a published definition; here it is the mirror image:
+    ``other`` moves away from this centre (that product > 0) and they do not touch.
+    """
+
+    __slots__ = ()
+
+    def touches(self, other: Obj | None, margin: float = 0) -> bool:
+        if other is None:
+            return False
+        return (abs(other.x - self.x) < (self.w + other.w) / 2 + margin
+                and abs(other.y - self.y) < (self.h + other.h) / 2 + margin)
+
+    def approaching(self, other: Obj | None) -> bool:
+        return other is not None and (other.x - self.x) * other.dx + (other.y - self.y) * other.dy < 0
+
+    def past(self, other: Obj | None) -> bool:
+        return (other is not None and (other.x - self.x) * other.dx + (other.y - self.y) * other.dy > 0
+                and not self.touches(other))
+
+
+def _reference_entity(key: Any, value: Any) -> bool:
+    """True if ``key`` is a category for the reference's object API.
+
+    Every key whose value is a non-empty list (or tuple) of [x, y] pairs, except
+    keys starting with ``_``, the meta keys and ``*_size`` / ``*_velocity`` keys.
+    A list with any element that is not a pair of numbers does not count.
+    """
+    return (isinstance(key, str) and not key.startswith("_") and key not in META_KEYS
+            and not key.endswith(("_size", "_velocity"))
+            and type(value) in _SEQUENCE_TYPES and len(value) > 0
+            and all(_pair(v) is not None for v in value))
+
+
+class ReferenceObjects(Objects):
+    """The object API as the reference implementation's programs saw it (``conventions="reference"``).
+
+    Categories are found by :func:`_reference_entity`, in state key order; a
+    missing or malformed size or velocity entry reads 0; no orientations. Objects
+    are :class:`ReferenceObj` (strict ``touches``, ``approaching`` by the other's
+    velocity). ``x, y`` are used as the box centre, whatever the env put there.
+    """
+
+    __slots__ = ()
+
+    def _build(self, category: str) -> list[ReferenceObj]:
+        state = self._state
+        positions = state.get(category)
+        if not _reference_entity(category, positions):
+            return []
+        sizes = _list(state.get(category + "_size", ()))
+        velocities = _list(state.get(category + "_velocity", ()))
+        out = []
+        for i, (x, y) in enumerate(positions):
+            w, h = (i < len(sizes) and _pair(sizes[i])) or _ZERO_PAIR
+            dx, dy = (i < len(velocities) and _pair(velocities[i])) or _ZERO_PAIR
+            out.append(ReferenceObj(category, i, x, y, w, h, dx, dy))
+        return out
+
+    def categories(self) -> list[str]:
+        return [key for key, value in self._state.items() if _reference_entity(key, value)]
+
+
+def reference_objects(state: dict) -> ReferenceObjects:
+    """``objects(state)`` with the reference implementation's object API (see :class:`ReferenceObjects`)."""
+    return ReferenceObjects(state)
+
+
+def objects_for(conventions: str):
+    """The ``objects`` function a program finds in its namespace under ``conventions``."""
+    if conventions == "c2c":
+        return objects
+    if conventions == "reference":
+        return reference_objects
+    raise ValueError(f"unknown conventions {conventions!r}; known: {', '.join(CONVENTIONS)}")
 
 
 OBJECT_API_TEXT = """\

@@ -15,8 +15,8 @@ def _frames_in_child(source: str, game: str, env_options: dict, seed: int, ticks
 
     from c2c import program
     from c2c.envs import make
-    policy = program.load(source, "policy")
     env = make(game, render_mode="rgb_array", **env_options)
+    policy = program.load(source, "policy", extras=program.policy_extras(env))
     state, _ = env.reset(seed=seed)
     wanted, out, tick, done = set(ticks), [], 0, False
     while not done and tick <= max(ticks):

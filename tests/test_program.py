@@ -105,10 +105,12 @@ def test_math_is_the_programs_own_copy():
 
 
 def test_runtime_import_of_anything_but_math_fails_inside():
-    assert contained(lambda: load("def policy(s):\n    m = len\n    return 'noop'\n")({})) == "noop"
+    with pytest.raises(ProgramError, match="only `import math`"):
+        check("def policy(s):\n    import os\n    return 'noop'\n")      # caught before it runs
     ns = program.namespace()
     with pytest.raises(ImportError, match="only `import math`"):
         ns["__builtins__"]["__import__"]("os")
+    assert ns["__builtins__"]["__import__"]("math") is ns["math"]          # the program's own copy
 
 
 def test_safe_getattr_refuses_dunders_at_run_time():

@@ -22,12 +22,27 @@ always 0 for Asterix) and are not used. ``<cat>_orientation`` appears when every
 instance of the category has an orientation. ``score`` is the sum of the ALE rewards
 of the episode (for Pong that is own points minus the opponent's).
 
+The option ``conventions="reference"`` gives the observations and episode rules of
+the reference implementation that produced the paper's numbers, so that programs
+written for it (the paper's published controllers) play here as they played there
+(reference-facts section 2a): one decision is 3 separate one-frame OCAtari steps;
+positions are OCAtari's top-left ``x, y`` (as floats), sizes its ``w, h``;
+velocities are OCAtari's last-frame ``dx, dy``, zeroed in the reset state except
+in Pong; Pong keeps one object per category (the last one wins) and adds
+``enemy_score``; Freeway sorts its objects by (y, x) and gives per-decision
+velocities rounded to 0.1; invisible objects are kept; episodes end when lost or
+won (checked every frame) or at the cap, and game over alone does not end one.
+Programs then find the reference's object API (:class:`c2c.schema.ReferenceObjects`)
+and are called once on the reset state before the episode, as the reference did.
+``conventions="c2c"`` (the default) is the schema documented above.
+
 ocatari and ale_py are imported only when an environment is made.
 """
 from __future__ import annotations
 
 import importlib
 import importlib.util
+import numbers
 import os
 from dataclasses import dataclass
 from functools import lru_cache
@@ -37,6 +52,7 @@ import gymnasium as gym
 
 from c2c.envs import EnvSpec, register, register_fallback
 from c2c.envs.spaces import ActionNames, StateDict
+from c2c.schema import CONVENTIONS
 
 FRAMESKIP = 3                      # frames per decision (the action is repeated)
 STICKY_ACTIONS = 0.0               # ALE repeat_action_probability of the v4 ids
@@ -64,6 +80,9 @@ _COMMON_OPTIONS = {
     "sticky_actions": f"ALE repeat_action_probability (default {STICKY_ACTIONS})",
     "seed": f"ALE seed used by every reset() without a seed; None: no reseed (default {RESET_SEED})",
     "render_mode": "None or 'rgb_array' (the ALE screen, 210x160x3) (default None)",
+    "conventions": "'c2c' (default): box centres, velocities per decision; 'reference': the reference "
+                   "implementation's observations, episode rules and object API (top-left corners, "
+                   "last-frame velocities, per-game rules)",
 }
 
 
@@ -134,7 +153,9 @@ class AtariGame(gym.Env):
     def __init__(self, rules: AtariRules, *, frameskip: int = FRAMESKIP,
                  sticky_actions: float = STICKY_ACTIONS, max_decisions: int | None = None,
                  seed: int | None = RESET_SEED, render_mode: str | None = None,
-                 stall_limit: int = PONG_STALL_LIMIT):
+                 stall_limit: int = PONG_STALL_LIMIT, conventions: str = "c2c"):
+        if conventions not in CONVENTIONS:
+            raise ValueError(f"conventions must be one of {', '.join(map(repr, CONVENTIONS))}, not {conventions!r}")
         if rules.end_rule not in END_RULES:
             raise ValueError(f"unknown end rule {rules.end_rule!r}; known: {', '.join(END_RULES)}")
         if render_mode not in (None, "rgb_array"):
@@ -143,6 +164,7 @@ class AtariGame(gym.Env):
         from ocatari.core import OCAtari
 
         self.rules = rules
+        self.conventions = conventions
         self.frameskip = int(frameskip)
         self.sticky_actions = float(sticky_actions)
         self.max_decisions = rules.cap if max_decisions is None else int(max_decisions)
@@ -153,9 +175,10 @@ class AtariGame(gym.Env):
             "full_action_space": False, "max_num_frames_per_episode": ALE_FRAME_LIMIT}
         # obs_mode "ori" with no buffer stacks: OCAtari keeps no frame or object stacks;
         # ALE's own observation is the 128-byte RAM, the cheapest one (c2c ignores it).
+        # The reference steps OCAtari one frame at a time (objects re-read after every frame).
         self.ocatari = OCAtari(rules.env_id, mode="ram", hud=False, obs_mode="ori",
                                create_buffer_stacks=[], obs_type="ram",
-                               frameskip=self.frameskip,
+                               frameskip=1 if conventions == "reference" else self.frameskip,
                                repeat_action_probability=self.sticky_actions, **ale_kwargs)
         meanings = self.ocatari.get_action_meanings()
         missing = [m for _, m in rules.actions if m not in meanings]
@@ -172,8 +195,20 @@ class AtariGame(gym.Env):
         self._keys = {getattr(ram_module, c): _category_keys(c)
                       for c in getattr(ram_module, "MAX_NB_OBJECTS", {})}
         self._previous: list[tuple[Any, float, float] | None] = []
+        self._previous_sorted: dict[str, list] = {}
         self._tick = 0
         self._done = True
+
+    @property
+    def object_api(self):
+        """The ``objects`` function programs find in their namespace for this env's conventions."""
+        from c2c.schema import objects_for
+        return objects_for(self.conventions)
+
+    @property
+    def probe_before_episode(self) -> bool:
+        """True if the runner calls the policy once on the reset state before the episode (the reference did)."""
+        return self.conventions == "reference"
 
     # -- Gymnasium API -----------------------------------------------------------------
 
@@ -191,12 +226,19 @@ class AtariGame(gym.Env):
         self._won = self._lost = False
         self._done = False
         self._previous = []
+        if self.conventions == "reference":
+            self._frames = 0
+            self._frame_lives = None           # lives at the previous frame (baseline: the first frame)
+            self._last_change = 0              # Pong: the last decision that changed the score
+            return self._observe_reference(reset=True), self._info(0, None)
         return self._observe(), self._info(0, None)
 
     def step(self, action: str):
         if self._done:
             raise RuntimeError("the episode has ended (or never started); call reset()")
         index = self.ale_action(action)
+        if self.conventions == "reference":
+            return self._step_reference(index)
         # OCAtari returns (obs, reward, truncated, terminated, info): the last two swapped.
         _, reward, frame_limit, game_over, info = self.ocatari.step(index)
         reward = int(reward)
@@ -243,6 +285,7 @@ class AtariGame(gym.Env):
             "end_rule": self.rules.end_rule,
             "ale_frame_limit": ALE_FRAME_LIMIT,
             "actions": {name: meaning for name, meaning in self.rules.actions},
+            "conventions": self.conventions,
         }
 
     # -- episode rules -----------------------------------------------------------------
@@ -273,6 +316,102 @@ class AtariGame(gym.Env):
         elif rule == "game_over":
             self._lost = self._lives_at_reset > 0
         return "game_over"
+
+    def _step_reference(self, index: int):
+        """One decision under the reference's rules: up to ``frameskip`` one-frame steps.
+
+        Rewards are summed; won and lost are checked after every frame, and the frame
+        loop stops early at game over, at the frame limit, or once the episode is won
+        or lost. The episode ends only when it is won or lost, at the stall limit
+        (Pong) or at the cap: game over alone does not end it (Fishing Derby and
+        Freeway play on to their caps, as in the reference).
+        """
+        rule = self.rules.end_rule
+        reward = 0
+        frame_limit = False
+        for _ in range(self.frameskip):
+            _, r, frame_limit, game_over, info = self.ocatari.step(index)   # truncated, terminated swapped
+            r = int(r)
+            reward += r
+            self._frames += 1
+            lives = int(info["lives"])
+            if rule == "points":
+                if r:
+                    self._points[0 if r > 0 else 1] += abs(r)
+                own, opponent = self._points
+                self._won, self._lost = own >= PONG_WIN_POINTS, opponent >= PONG_WIN_POINTS
+            elif rule == "first_life":
+                if self._frame_lives is not None and lives < self._frame_lives:
+                    self._lost = True
+                self._frame_lives = lives
+            elif rule == "timer" and self._frames >= FREEWAY_CAP * FRAMESKIP:
+                self._lost = True
+            self._lives = lives
+            if game_over or frame_limit or self._won or self._lost:
+                break
+        self._score += reward
+        if reward and rule == "points":
+            self._last_change = self._tick
+        self._tick += 1
+        end = None
+        if self._won or self._lost:
+            end = {"points": "points", "first_life": "life_lost", "timer": "timer"}.get(rule, "game_over")
+        elif frame_limit:
+            end = "frame_limit"
+        elif self.stall_limit is not None and self._tick - self._last_change >= self.stall_limit:
+            end = "stall"
+        elif self._tick >= self.max_decisions:
+            end = "cap"
+        self._done = end is not None
+        terminated = self._won or self._lost
+        return self._observe_reference(), float(reward), terminated, self._done and not terminated, \
+            self._info(reward, end)
+
+    def _observe_reference(self, reset: bool = False) -> dict:
+        """The state as the reference built it from OCAtari's objects (see the module docstring).
+
+        Keys are the lowercased OCAtari class names in the order their first object
+        appears, each followed by its ``_size`` and ``_velocity`` keys, then ``score``
+        (Pong: own points; else the summed reward), ``enemy_score`` (Pong), ``won``
+        and ``lost``.
+        """
+        from ocatari.ram.game_objects import NoObject
+        objects = [o for o in self.ocatari.objects if not isinstance(o, NoObject)]
+        game = self.rules.name
+        groups: dict[str, list] = {}
+        for o in objects:
+            key = o.__class__.__name__.lower()
+            if game == "pong":
+                groups[key] = [o]               # one per category: the last instance wins
+            else:
+                groups.setdefault(key, []).append(o)
+        state: dict[str, Any] = {}
+        previous = self._previous_sorted if game == "freeway" and not reset else {}
+        self._previous_sorted = {}
+        for key, members in groups.items():
+            if game == "freeway":
+                members.sort(key=lambda o: (o.y, o.x))
+            positions = [[float(o.x), float(o.y)] for o in members]
+            if game == "freeway":
+                before = previous.get(key, [])
+                velocities = [[round(p[0] - before[i][0], 1), round(p[1] - before[i][1], 1)]
+                              if i < len(before) else [0.0, 0.0] for i, p in enumerate(positions)]
+                self._previous_sorted[key] = positions
+            elif reset and game != "pong":
+                velocities = [[0, 0] for _ in members]
+            else:
+                velocities = [[_plain(o.dx), _plain(o.dy)] for o in members]
+            state[key] = positions
+            state[key + "_size"] = [[_plain(o.w), _plain(o.h)] for o in members]
+            state[key + "_velocity"] = velocities
+        if game == "pong":
+            state["score"] = [self._points[0]]
+            state["enemy_score"] = [self._points[1]]
+        else:
+            state["score"] = [self._score]
+        state["won"] = self._won
+        state["lost"] = self._lost
+        return state
 
     def _info(self, reward: int, end: str | None) -> dict:
         return {"tick": self._tick, "score": self._score, "lives": self._lives,
@@ -339,6 +478,11 @@ class AtariGame(gym.Env):
         group = ([], [], [], [])
         state[keys[0]], state[keys[1]], state[keys[2]] = group[:3]
         return group
+
+
+def _plain(value: Any) -> int | float:
+    """A Python int or float of an OCAtari number (some are numpy scalars): JSON-able, same value."""
+    return int(value) if isinstance(value, numbers.Integral) else float(value)
 
 
 def _category_keys(class_name: str) -> tuple[str, str, str, str]:

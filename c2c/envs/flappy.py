@@ -154,7 +154,10 @@ class FlappyBird(gym.Env):
     variant), ``schedule`` (``[(at_tick, {param: value}), ...]`` mid-episode changes,
     after the variant's own), ``max_ticks`` (episode cap, truncation; None for no cap),
     ``pipe_seed`` (mulberry32 seed used by ``reset(seed=None)``), ``render_mode``
-    (None or ``"rgb_array"``).
+    (None or ``"rgb_array"``), ``conventions`` (``"c2c"`` or ``"reference"``: the same
+    game either way, because c2c's Flappy Bird already gives what the reference gave,
+    box centres and per-tick velocities, with the same object API; the option exists so
+    that one ``--conventions reference`` works across games, and run records state it).
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 30}
@@ -172,7 +175,11 @@ class FlappyBird(gym.Env):
         max_ticks: int | None = MAX_TICKS,
         pipe_seed: int = PIPE_SEED,
         render_mode: str | None = None,
+        conventions: str = "c2c",
     ):
+        from c2c.schema import CONVENTIONS
+        if conventions not in CONVENTIONS:
+            raise ValueError(f"conventions must be one of {', '.join(map(repr, CONVENTIONS))}, not {conventions!r}")
         if variant is not None and variant not in VARIANTS:
             raise ValueError(f"unknown flappy variant {variant!r}; valid ones are: {', '.join(VARIANTS)}")
         if render_mode not in (None, *self.metadata["render_modes"]):
@@ -182,6 +189,7 @@ class FlappyBird(gym.Env):
         recipe = VARIANTS.get(variant, {})
         overrides = {"gravity": gravity, "drag": drag, "flap": flap, "pipe_speed": pipe_speed, "gap": gap}
         self.variant = variant
+        self.conventions = conventions
         self.physics = {**PHYSICS, **recipe.get("physics", {}),
                         **_check_physics({k: v for k, v in overrides.items() if v is not None}, "options")}
         self.schedule = _check_schedule([*recipe.get("schedule", ()), *(schedule or ())])
@@ -216,6 +224,7 @@ class FlappyBird(gym.Env):
             "max_ticks": self.max_ticks,
             "pipe_seed": self.pipe_seed,
             "rng": "mulberry32",
+            "conventions": self.conventions,
         }
 
     # --- gymnasium API -----------------------------------------------------------
@@ -377,6 +386,8 @@ register(EnvSpec(
         "max_ticks": f"episode cap in ticks; reaching it truncates; None for no cap (default {MAX_TICKS})",
         "pipe_seed": f"mulberry32 seed for the pipe gaps, used by reset(seed=None) (default {PIPE_SEED})",
         "render_mode": "None or 'rgb_array' (default None)",
+        "conventions": "'c2c' (default) or 'reference': the same game under both (it already matches the "
+                       "reference implementation)",
     },
     factory=FlappyBird,
     variants=tuple(VARIANTS),
