@@ -33,6 +33,7 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from c2c.errors import C2CError
 from c2c.latency import ppo_missing
 from c2c.llm.store import atomic_write_json
 
@@ -47,7 +48,7 @@ PPO_SETTINGS = {"n_envs": 8, "n_steps": 128, "n_epochs": 4, "batch_size": 256, "
                 "clip_range": 0.1, "ent_coef": 0.01, "vf_coef": 0.5, "schedule": "linear"}
 
 
-class BaselineError(Exception):
+class BaselineError(C2CError):
     """A baseline could not be measured; the message says why and what to do."""
 
 

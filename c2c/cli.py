@@ -6,7 +6,6 @@ import json
 import sys
 from pathlib import Path
 
-EXIT_PENDING = 75          # manual mode stopped at a prompt waiting for an answer
 DEMO_RUN = "fixtures/runs/pong"
 PAPER_PONG = "paper: Pong +18 after 7 calls, 27k tokens, 25,312 env steps before the champion"
 
@@ -188,23 +187,23 @@ def _repo_path(rel: str) -> Path:
 
 
 def _run_loop(config, llm, out, progress=True):
+    """Run the revision loop; a cassette miss propagates (exit 3), a pending manual answer exits 75."""
     from c2c.discrete import Revision
-    from c2c.llm import CassetteMiss, PendingAnswer
+    from c2c.errors import EXIT_PENDING
+    from c2c.llm import PendingAnswer
     from c2c.memo import Memo
     try:
         return Revision(config, llm, out, memo=Memo(), progress=progress).run(), 0
     except PendingAnswer as e:
         print(f"\n{e}", file=sys.stderr)
         return None, EXIT_PENDING
-    except CassetteMiss as e:
-        print(f"\n{e}", file=sys.stderr)
-        return None, 2
 
 
 def cmd_synthesize(args) -> int:
     from c2c.discrete import Config
     from c2c.llm import LLM
-    options = json.loads(args.env_options) if args.env_options else {}
+    from c2c.errors import json_dict
+    options = json_dict(args.env_options, "--env-options")
     if args.conventions:
         options["conventions"] = args.conventions
     config = Config(game=args.game, episodes=args.episodes, model=args.model, seed=args.seed, env_options=options,
@@ -256,12 +255,7 @@ def replay_run(path: Path, progress: bool = True) -> tuple[object, object, str |
 
 
 def cmd_replay(args) -> int:
-    from c2c.llm import CassetteMiss
-    try:
-        recorded, fresh, diff = replay_run(Path(args.run), progress=not args.quiet)
-    except CassetteMiss as e:
-        print(f"c2c replay: {e}", file=sys.stderr)
-        return 1
+    recorded, fresh, diff = replay_run(Path(args.run), progress=not args.quiet)
     print(episode_table(fresh))
     if diff:
         print(f"c2c replay: MISMATCH: {diff}", file=sys.stderr)
@@ -271,18 +265,13 @@ def cmd_replay(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    from c2c.llm import CassetteMiss
     path = _repo_path(DEMO_RUN)
     if not (path / "run.json").is_file():
         print(f"c2c demo: the recorded run {path} is missing from this checkout", file=sys.stderr)
         return 1
     print(f"Replaying the recorded Pong run {path} offline from its cassettes (no API key, no network).\n"
           "Its cassettes were recorded through c2c's manual backend, not from the API.")
-    try:
-        recorded, fresh, diff = replay_run(path, progress=not args.quiet)
-    except CassetteMiss as e:
-        print(f"c2c demo: {e}", file=sys.stderr)
-        return 1
+    recorded, fresh, diff = replay_run(path, progress=not args.quiet)
     print(episode_table(fresh))
     print(PAPER_PONG)
     champion = fresh.programs[fresh["champion"]["program"]]["source"]
@@ -300,13 +289,18 @@ def cmd_eval(args) -> int:
     from c2c.program import ProgramError, extract_code
     from c2c.prompts import facts
     from c2c.rollout import play_contained
+    from c2c.errors import BadValue, read_text
     path = Path(args.program)
+    if any(seed < 0 for seed in args.seeds):
+        raise BadValue(f"--seeds must be integers >= 0, not {args.seeds}")
     if (path / "run.json").is_file() or path.suffix == ".json":
         from c2c.runs import RunRecord
         rec = RunRecord.load(path)
+        if not rec["champion"]:
+            raise BadValue(f"{rec.path} has no champion yet (no episode finished); evaluate a program file instead")
         source = rec.programs[rec["champion"]["program"]]["source"]
     else:
-        source = path.read_text(encoding="utf-8")
+        source = read_text(path, "program file")
     try:
         source = extract_code(source)
         sandbox.trial(source)
@@ -388,8 +382,10 @@ def _with_llm_target(run):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from c2c.errors import EXIT_CODES_HELP
     p = argparse.ArgumentParser(prog="c2c", description="Code to Control: LLM-written controllers that run as policies.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--debug", action="store_true", help="on an error, show the traceback instead of one line")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, help="one of the commands below")
     helps: dict[str, str] = {}
 
@@ -491,7 +487,7 @@ def build_parser() -> argparse.ArgumentParser:
     # argparse wraps long subcommand names onto two lines; list them one per line ourselves.
     width = max(len(name) for name in sub.choices) + 2
     p.epilog = "commands:\n" + "\n".join(
-        f"  {name:<{width}}{helps[name]}" for name in sub.choices)
+        f"  {name:<{width}}{helps[name]}" for name in sub.choices) + "\n\n" + EXIT_CODES_HELP
     return p
 
 
@@ -504,6 +500,7 @@ def main(argv: list[str] | None = None) -> int:
     import signal
 
     from c2c import sandbox
+    from c2c.errors import EXIT_INTERRUPTED, C2CError, one_line
     args = build_parser().parse_args(argv)
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
@@ -511,7 +508,12 @@ def main(argv: list[str] | None = None) -> int:
     except KeyboardInterrupt:
         sandbox.kill_all()
         print("interrupted; everything recorded so far is kept", file=sys.stderr)
-        return 130
+        return EXIT_INTERRUPTED
+    except C2CError as e:
+        if args.debug:
+            raise
+        print(f"c2c {args.command}: {one_line(e)}", file=sys.stderr)
+        return e.exit_code
     finally:
         signal.signal(signal.SIGTERM, previous)
 

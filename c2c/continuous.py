@@ -100,8 +100,17 @@ class Config:
     env_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
+        from c2c.errors import BadValue
         if self.prompt not in prompts.CONTINUOUS_PROMPTS:
-            raise ValueError(f"prompt must be one of {', '.join(prompts.CONTINUOUS_PROMPTS)}, got {self.prompt!r}")
+            raise BadValue(f"prompt must be one of {', '.join(prompts.CONTINUOUS_PROMPTS)}, got {self.prompt!r}")
+        for name in ("maps", "terms", "max_tokens"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise BadValue(f"{name} must be a positive integer, not {value!r}")
+        seeds = [self.random_env_seed, self.random_action_seed, self.fit_seed, *self.validation_seeds,
+                 *self.test_seeds, *self.refit_seeds]
+        if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds):
+            raise BadValue(f"seeds must be integers >= 0; got {seeds}")
 
     def to_dict(self) -> dict:
         d = dataclasses.asdict(self)
@@ -127,8 +136,18 @@ class Config:
 
 
 def make_env(task: str, env_options: dict | None = None):
+    """The MuJoCo task ``task`` with ``env_options``; bad names and options raise :class:`c2c.errors.C2CError`."""
+    from c2c.envs import spec
     from c2c.envs.mujoco import MujocoTask
-    return MujocoTask(task, **(env_options or {}))
+    from c2c.errors import BadOption, BadValue, UnknownName
+    if spec(task).family != "mujoco":
+        raise UnknownName(f"{task!r} is not a MuJoCo task; `c2c envs --family mujoco` lists them")
+    try:
+        return MujocoTask(task, **(env_options or {}))    # its own messages name the version's options
+    except TypeError as e:
+        raise BadOption(str(e)) from e
+    except ValueError as e:
+        raise BadValue(str(e)) from e
 
 
 # ----------------------------------------------------------------------------- 1. random transitions
@@ -605,27 +624,28 @@ def champion_dict(task: str, source: str | None, fit: ars.Fit, *, m: int, ars_co
 
 
 def load_champion(path: str | Path, env_version: str | None = None) -> dict:
-    """A stored champion, checked (``champion_problem``); ValueError says what is wrong.
+    """A stored champion, checked (``champion_problem``); :class:`c2c.errors.BadValue` says what is wrong.
 
     ``env_version`` (``"v4"`` or ``"v5"``) replaces the env version the champion was stored with.
     """
+    from c2c.errors import BadValue, read_text
     path = Path(path)
     if path.is_dir():
         path = path / "champion.json"
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        data = json.loads(read_text(path, "stored champion (champion.json or baseline.json)"))
     except json.JSONDecodeError as e:
-        raise ValueError(f"{path} is not valid JSON ({e})") from None
+        raise BadValue(f"{path} is not valid JSON ({e})") from None
     if not isinstance(data, dict) or data.get("format") != CHAMPION_FORMAT:
         found = data.get("format") if isinstance(data, dict) else type(data).__name__
-        raise ValueError(f"{path} is not a stored continuous champion (format {found!r}, "
-                         f"expected {CHAMPION_FORMAT!r})")
+        raise BadValue(f"{path} is not a stored continuous champion (format {found!r}, "
+                       f"expected {CHAMPION_FORMAT!r})")
     if env_version is not None:
         options = {k: v for k, v in (data.get("env_options") or {}).items() if k != "version"}
         data["env_options"] = options if env_version == "v5" else {**options, "version": env_version}
     problem = champion_problem(data)
     if problem:
-        raise ValueError(f"{path}: {problem}")
+        raise BadValue(f"{path}: {problem}")
     return data
 
 
@@ -903,9 +923,6 @@ def _write_json(path: Path, data: dict) -> None:
 # ----------------------------------------------------------------------------- commands
 
 
-EXIT_PENDING = 75
-
-
 def add_fit_arguments(p) -> None:
     p.add_argument("task", help="a MuJoCo task, e.g. halfcheetah, invertedpendulum")
     p.add_argument("--maps", type=int, default=MAPS, help=f"feature maps to synthesize (L, default {MAPS})")
@@ -940,7 +957,7 @@ def add_fit_arguments(p) -> None:
 def run_fit_cli(args) -> int:
     import sys
 
-    from c2c.llm import CassetteMiss
+    from c2c.errors import EXIT_PENDING
     config = Config(task=args.task, maps=args.maps, model=args.model, baseline=not args.no_baseline,
                     ars=ars.ARSConfig.for_budget(args.budget), prompt=getattr(args, "prompt", PROMPT),
                     shared_sample=getattr(args, "shared_sample", False),
@@ -953,9 +970,6 @@ def run_fit_cli(args) -> int:
     except PendingAnswer as e:
         print(f"\n{e}", file=sys.stderr)
         return EXIT_PENDING
-    except CassetteMiss as e:
-        print(f"\n{e}", file=sys.stderr)
-        return 2
     finally:
         executor.close()
     print(fit_table(record))
@@ -1005,11 +1019,7 @@ def run_eval_cli(args) -> int:
     """Play a stored champion on the seeds; exit 2 for a champion that cannot be played, 1 when
     an episode failed (no median is reported when every one did)."""
     import sys
-    try:
-        champion = load_champion(args.champion, env_version=getattr(args, "env_version", None))
-    except (OSError, ValueError) as e:
-        print(f"c2c eval-fit: {e}", file=sys.stderr)
-        return 2
+    champion = load_champion(args.champion, env_version=getattr(args, "env_version", None))
     if champion["source"] is not None:       # no silent zeros: a map fitted on other names is refused
         states = random_transitions(champion["task"], 24, env_options=champion.get("env_options"))
         problem = absent_names_problem(champion["source"], states, champion["terms"])

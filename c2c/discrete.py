@@ -48,6 +48,17 @@ class Config:
     memory_mb: int = sandbox.DEFAULT_MEMORY_MB
     sample: int = 0                     # which independent run: the sample index of every request it sends
 
+    def __post_init__(self):
+        from c2c.errors import BadValue
+        for name, least in (("episodes", 1), ("max_tokens", 1), ("seed", 0), ("sample", 0), ("memory_mb", 1)):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise BadValue(f"{name} must be an integer of at least {least}, not {value!r}")
+        if self.time_limit_s is not None and not self.time_limit_s > 0:
+            raise BadValue(f"time_limit_s must be positive (seconds per episode) or None, not {self.time_limit_s!r}")
+        if not isinstance(self.env_options, dict):
+            raise BadValue(f"env_options must be a dict of env options, not {type(self.env_options).__name__}")
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
 

@@ -23,6 +23,8 @@ import types
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
+from c2c.errors import C2CError
+
 ALLOWED_MODULES = ("math",)
 
 # Names whose use, even without calling them, reaches outside the program.
@@ -54,7 +56,7 @@ SAFE_BUILTINS = (
 _FENCE = re.compile(r"```[ \t]*(?:python|py|python3)?[ \t]*\n(.*?)(?:```|\Z)", re.DOTALL | re.IGNORECASE)
 
 
-class ProgramError(Exception):
+class ProgramError(C2CError):
     """A reply holds no usable program, or its program was rejected.
 
     ``str(error)`` is written to be shown to the model in its next prompt.

@@ -25,6 +25,7 @@ import platform
 from pathlib import Path
 from typing import Any
 
+from c2c.errors import C2CError
 from c2c.llm.store import Cassette, atomic_write_json
 from c2c.memo import package_versions
 
@@ -33,8 +34,8 @@ TIME_KINDS = ("llm", "env", "fit", "llm_replayed")
 RESUMABLE = ("running", "interrupted", "pending")      # statuses of a run that did not reach its end
 
 
-class RunRecordError(Exception):
-    pass
+class RunRecordError(C2CError):
+    """A run folder or record that is missing, unreadable or malformed."""
 
 
 class RunRecord:

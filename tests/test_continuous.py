@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 from c2c import ars, continuous, parallel, prompts
+from c2c.errors import EXIT_PENDING
 from c2c.llm import LLM, CassetteStore, Response
 from c2c.runs import RunRecord
 
@@ -415,7 +416,7 @@ def test_fit_and_eval_commands_replay_from_cassettes(tmp_path, monkeypatch, caps
               .replace("[0.0] * 5", "[0.0] * 13") for r in replies]
     pending = continuous.run_fit_cli(_cli(continuous.add_fit_arguments, argv + ["--llm", "manual",
                                                                           "--out", str(tmp_path / "a")]))
-    assert pending == continuous.EXIT_PENDING and "2 feature-map prompt(s)" in capsys.readouterr().err
+    assert pending == EXIT_PENDING and "2 feature-map prompt(s)" in capsys.readouterr().err
     from c2c.llm import answer_pending
     store = CassetteStore(tmp_path / "cassettes")
     for key in store.pending_keys():
@@ -437,7 +438,7 @@ def test_fit_flags_choose_the_prompt_the_sample_and_the_env_version(tmp_path, mo
     args = _cli(continuous.add_fit_arguments, base)
     assert (args.prompt, args.shared_sample, args.env_version) == ("paper", False, "v5")
     argv = base + ["--prompt", "informative", "--shared-sample", "--env-version", "v4", "--out", str(tmp_path / "a")]
-    assert continuous.run_fit_cli(_cli(continuous.add_fit_arguments, argv)) == continuous.EXIT_PENDING
+    assert continuous.run_fit_cli(_cli(continuous.add_fit_arguments, argv)) == EXIT_PENDING
     capsys.readouterr()
     protocol = json.loads((tmp_path / "a" / "run.json").read_text())["protocol"]
     assert (protocol["prompt"], protocol["shared_sample"]) == ("informative", True)
@@ -473,10 +474,12 @@ def test_eval_fit_refuses_a_broken_champion_with_exit_2(tmp_path, capsys, change
     with pytest.raises(ValueError) as error:
         continuous.load_champion(path)
     assert why in str(error.value)
-    code = continuous.run_eval_cli(_cli(continuous.add_eval_arguments, [str(path), "--executor", "serial"]))
-    assert code == 2 and why in capsys.readouterr().err
+    from c2c import cli
+    assert cli.main(["eval-fit", str(path), "--executor", "serial"]) == 2
+    err = capsys.readouterr().err
+    assert why in err and len(err.strip().splitlines()) == 1
     (tmp_path / "bad.json").write_text("{not json")
-    assert continuous.run_eval_cli(_cli(continuous.add_eval_arguments, [str(tmp_path / "bad.json")])) == 2
+    assert cli.main(["eval-fit", str(tmp_path / "bad.json")]) == 2
     assert "not valid JSON" in capsys.readouterr().err
 
 

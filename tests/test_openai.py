@@ -238,5 +238,5 @@ def test_fit_takes_provider_and_base_url(tmp_path):
     out = c2c("fit", "invertedpendulum", "--provider", "openai", "--base-url", "http://127.0.0.1:9/v1",
               "--llm", "replay", "--maps", "1", "--no-baseline", "--quiet", "--out", str(tmp_path / "run"),
               env=env)
-    assert out.returncode == 2, out.stderr[-2000:]
+    assert out.returncode == 3, out.stderr[-2000:]           # a cassette miss
     assert "no cassette for LLM request" in out.stderr and "OPENAI_API_KEY" in out.stderr

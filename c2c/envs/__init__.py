@@ -6,16 +6,30 @@ Every environment is a real ``gymnasium.Env``. Discrete games take action
 ``Box`` actions. ``make(name, **options)`` builds one; ``specs()`` lists them.
 
 Each family module registers its names on import, cheaply: heavy libraries
-(ocatari, mujoco) are imported only when an environment is made.
+(ocatari, mujoco) are imported only when an environment is made. Every name is
+also a Gymnasium id, ``c2c/<name>-v0``: after ``import c2c.envs``,
+``gymnasium.make("c2c/flappy-v0")`` builds the same env as ``make("flappy")``
+(no wrappers: c2c's envs keep their own episode caps), and ``env.spec`` is set
+either way.
+
+Deviation from Gymnasium's convention: ``reset(seed=None)`` does not leave the
+random state alone. Every c2c env starts the same episode on it (Atari reseeds
+ALE with 42, Flappy Bird uses its ``pipe_seed``), because the paper's protocol
+replays one fixed episode; pass ``seed=None`` as an Atari option to keep ALE's
+state instead.
 """
 from __future__ import annotations
 
+import dataclasses
 import difflib
 import importlib
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Any, Callable
 
 import gymnasium as gym
+
+from c2c.errors import BadOption, BadValue, C2CError, UnknownName
 
 
 @dataclass(frozen=True)
@@ -36,10 +50,29 @@ _REGISTRY: dict[str, EnvSpec] = {}
 _FALLBACKS: list[Callable[[str], EnvSpec | None]] = []
 
 
+GYM_NAMESPACE = "c2c"
+
+
+def gym_id(name: str) -> str:
+    """The Gymnasium id of a c2c environment name: ``c2c/<name>-v0``."""
+    return f"{GYM_NAMESPACE}/{name}-v0"
+
+
+def _gym_entry(name: str, **options: Any) -> gym.Env:
+    return make(name, **options)
+
+
+def _register_gym(name: str) -> None:
+    if gym_id(name) not in gym.registry:
+        gym.register(id=gym_id(name), entry_point=partial(_gym_entry, name),
+                     disable_env_checker=True, order_enforce=False)
+
+
 def register(spec: EnvSpec) -> None:
     if spec.name in _REGISTRY:
         raise ValueError(f"environment name {spec.name!r} is registered twice")
     _REGISTRY[spec.name] = spec
+    _register_gym(spec.name)
 
 
 def register_fallback(resolver: Callable[[str], EnvSpec | None]) -> None:
@@ -67,7 +100,7 @@ def spec(name: str) -> EnvSpec:
             return found
     close = difflib.get_close_matches(key, list(_REGISTRY), n=3)
     hint = f" Did you mean {', '.join(close)}?" if close else ""
-    raise KeyError(
+    raise UnknownName(
         f"unknown environment {name!r}.{hint} `c2c envs` lists every name; "
         f"known: {', '.join(sorted(_REGISTRY))}."
     )
@@ -81,13 +114,29 @@ def specs() -> list[EnvSpec]:
 def make(name: str, **options: Any) -> gym.Env:
     """Build environment ``name`` with family-specific ``options``.
 
-    Unknown options raise a ``TypeError`` that lists the valid ones.
+    An unknown name raises :class:`~c2c.errors.UnknownName` (a ``KeyError``), an
+    unknown option :class:`~c2c.errors.BadOption` (a ``TypeError``) that lists the
+    valid ones, and a bad option value :class:`~c2c.errors.BadValue` (a ``ValueError``)
+    or :class:`~c2c.errors.BadOption` (the env's own ``TypeError``).
     """
     s = spec(name)
     unknown = sorted(set(options) - set(s.options))
     if unknown:
-        raise TypeError(
+        raise BadOption(
             f"{s.name} has no option(s) {', '.join(unknown)}; "
             f"its options are: {', '.join(sorted(s.options)) or '(none)'}"
         )
-    return s.factory(**options)
+    try:
+        env = s.factory(**options)
+    except C2CError:
+        raise
+    except TypeError as e:
+        raise BadOption(f"{s.name}: {e}; `c2c envs` lists each option with its default") from e
+    except ValueError as e:
+        raise BadValue(f"{s.name}: {e}; `c2c envs` lists each option with its default") from e
+    _register_gym(s.name)                  # names found by a fallback resolver, too
+    env.unwrapped.spec = dataclasses.replace(gym.spec(gym_id(s.name)), kwargs=dict(options))
+    return env
+
+
+_load_families()          # every name is a Gymnasium id once c2c.envs is imported

@@ -64,6 +64,7 @@ import numpy as np
 from gymnasium import spaces
 
 from c2c.envs import EnvSpec, register
+from c2c.errors import UnknownName
 
 # The offscreen OpenGL backends in order of preference, each with the shared
 # libraries whose presence makes it usable.
@@ -425,6 +426,8 @@ class MujocoTask(gym.Wrapper):
     def __init__(self, name: str, max_steps: int | None = None, render_mode: str | None = None,
                  width: int = DEFAULT_RENDER_SIZE, height: int = DEFAULT_RENDER_SIZE,
                  version: str = "v5", **options: Any):
+        if name not in TASKS:
+            raise UnknownName(f"unknown MuJoCo task {name!r}; the tasks are: {', '.join(sorted(TASKS))}")
         task = TASKS[name]
         if render_mode not in RENDER_MODES:
             raise ValueError(f"render_mode must be one of {RENDER_MODES}, got {render_mode!r}")

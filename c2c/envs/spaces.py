@@ -47,8 +47,11 @@ class ActionNames(spaces.Space):
 class StateDict(spaces.Space):
     """Observations that are state dicts (see :mod:`c2c.schema`).
 
-    ``contains`` checks the shape of the schema: every value a list; entity
-    keys lists of [x, y] pairs; ``score`` a one-element list.
+    ``contains`` checks the shape of the schema: string keys; ``won`` and ``lost``
+    bools; ``score`` (and ``<name>_score``, as the reference's Pong adds) a
+    one-element list of a number; ``<entity>``, ``<entity>_size`` and
+    ``<entity>_velocity`` lists of [a, b] pairs of numbers; ``<entity>_orientation``
+    a list of numbers. Numbers are ints or floats, not bools.
     """
 
     def __init__(self, seed: int | None = None):
@@ -58,7 +61,24 @@ class StateDict(spaces.Space):
         raise NotImplementedError("state dicts come from the environment; they are not sampled")
 
     def contains(self, x: Any) -> bool:
-        return isinstance(x, dict) and all(isinstance(k, str) for k in x)
+        if not isinstance(x, dict):
+            return False
+        for key, value in x.items():
+            if not isinstance(key, str):
+                return False
+            if key in ("won", "lost"):
+                ok = isinstance(value, bool)
+            elif key == "score" or key.endswith("_score"):
+                ok = isinstance(value, list) and len(value) == 1 and _number(value[0])
+            elif key.endswith("_orientation"):
+                ok = isinstance(value, list) and all(_number(v) for v in value)
+            else:
+                ok = isinstance(value, list) and all(
+                    isinstance(v, (list, tuple)) and len(v) == 2 and _number(v[0]) and _number(v[1])
+                    for v in value)
+            if not ok:
+                return False
+        return True
 
     @property
     def is_np_flattenable(self) -> bool:
@@ -69,3 +89,7 @@ class StateDict(spaces.Space):
 
     def __eq__(self, other: Any) -> bool:
         return isinstance(other, StateDict)
+
+
+def _number(value: Any) -> bool:
+    return isinstance(value, (int, float, np.integer, np.floating)) and not isinstance(value, (bool, np.bool_))

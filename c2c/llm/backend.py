@@ -19,6 +19,7 @@ import time
 import warnings
 from urllib.parse import urlsplit, urlunsplit
 
+from c2c.errors import C2CError
 from c2c.llm.types import Request, Response
 
 DEFAULT_MAX_RETRIES = 4
@@ -28,7 +29,7 @@ OPENAI_HOST = "api.openai.com"
 NO_KEY_NEEDED = "not-needed"      # sent to servers other than OpenAI's own when OPENAI_API_KEY is unset
 
 
-class LLMError(Exception):
+class LLMError(C2CError):
     """A live call failed; the message says why and what to do."""
 
 

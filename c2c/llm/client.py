@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 import os
 
+from c2c.errors import EXIT_CASSETTE_MISS, BadValue, C2CError
 from c2c.llm.backend import make_backend
 from c2c.llm.store import Cassette, CassetteStore, now_iso
 from c2c.llm.types import PROVIDERS, Request, Response, cut_to_request, estimate_tokens, request_key
@@ -32,8 +33,10 @@ from c2c.llm.types import PROVIDERS, Request, Response, cut_to_request, estimate
 MODES = ("replay", "record", "rewrite", "live", "manual")
 
 
-class CassetteMiss(LookupError):
-    """Replay found no cassette for a request."""
+class CassetteMiss(C2CError, LookupError):
+    """Replay found no cassette for a request (exit code 3 from the command)."""
+
+    exit_code = EXIT_CASSETTE_MISS
 
     def __init__(self, key: str, message: str):
         super().__init__(message)
@@ -54,10 +57,10 @@ class PendingAnswer(Exception):
 
 
 def resolve_mode(mode: str | None) -> str:
+    source = "--llm" if mode else "$C2C_LLM"
     mode = mode or os.environ.get("C2C_LLM") or "replay"
     if mode not in MODES:
-        raise ValueError(f"unknown LLM mode {mode!r} (from {'argument' if mode else '$C2C_LLM'}); "
-                         f"use one of: {', '.join(MODES)}")
+        raise BadValue(f"unknown LLM mode {mode!r} (from {source}); use one of: {', '.join(MODES)}")
     return mode
 
 

@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Iterator
 
+from c2c.errors import C2CError
 from c2c.llm.types import Request, Response, canonical_json, limit_finding, request_key
 
 FORMAT = "c2c-cassette-1"
@@ -33,7 +34,7 @@ CREDENTIAL_PATTERNS = (
 EXPORT_FORMAT = "c2c-prompt-1"
 
 
-class CassetteError(Exception):
+class CassetteError(C2CError):
     """A cassette file is unreadable, inconsistent with its key, or unsafe."""
 
 
