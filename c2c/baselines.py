@@ -33,12 +33,12 @@ from typing import Any, Callable, Sequence
 
 import numpy as np
 
+from c2c import paths
 from c2c.errors import C2CError
 from c2c.latency import ppo_missing
 from c2c.llm.store import atomic_write_json
 
-ROOT = Path(__file__).resolve().parents[1]
-BASELINES = ROOT / "fixtures" / "baselines"
+BASELINES = paths.fixtures() / "baselines"
 FORMAT = "c2c-baselines-1"
 SEEDS = tuple(range(10))
 PPO_STEPS = 100_000

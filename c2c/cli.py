@@ -3,10 +3,11 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 
-DEMO_RUN = "fixtures/runs/pong"
+DEMO_RUN = "runs/pong"             # in the fixtures folder (c2c.paths.fixtures)
 PAPER_PONG = "paper: Pong +18 after 7 calls, 27k tokens, 25,312 env steps before the champion"
 
 
@@ -179,13 +180,6 @@ def cmd_envs(args) -> int:
     return 0
 
 
-def _repo_path(rel: str) -> Path:
-    here = Path(rel)
-    if here.exists():
-        return here
-    return Path(__file__).resolve().parents[1] / rel
-
-
 def _run_loop(config, llm, out, progress=True):
     """Run the revision loop; a cassette miss propagates (exit 3), a pending manual answer exits 75."""
     from c2c.discrete import Revision
@@ -265,7 +259,8 @@ def cmd_replay(args) -> int:
 
 
 def cmd_demo(args) -> int:
-    path = _repo_path(DEMO_RUN)
+    from c2c.paths import fixtures
+    path = fixtures() / DEMO_RUN
     if not (path / "run.json").is_file():
         print(f"c2c demo: the recorded run {path} is missing from this checkout", file=sys.stderr)
         return 1
@@ -386,6 +381,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="c2c", description="Code to Control: LLM-written controllers that run as policies.",
                                 formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--debug", action="store_true", help="on an error, show the traceback instead of one line")
+    p.add_argument("--cassettes", dest="global_cassettes", default=None, metavar="DIR",
+                   help="the cassette folder (default: $C2C_CASSETTES, ./cassettes, the checkout's, or the copy "
+                        "installed with c2c)")
+    p.add_argument("--fixtures", dest="global_fixtures", default=None, metavar="DIR",
+                   help="the fixtures folder: recorded runs, baselines, results (default: $C2C_FIXTURES, "
+                        "./fixtures, the checkout's, or the copy installed with c2c)")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", required=True, help="one of the commands below")
     helps: dict[str, str] = {}
 
@@ -502,6 +503,10 @@ def main(argv: list[str] | None = None) -> int:
     from c2c import sandbox
     from c2c.errors import EXIT_INTERRUPTED, C2CError, one_line
     args = build_parser().parse_args(argv)
+    # Set before any command imports the modules that read them (c2c.paths).
+    for value, variable in ((args.global_cassettes, "C2C_CASSETTES"), (args.global_fixtures, "C2C_FIXTURES")):
+        if value:
+            os.environ[variable] = str(Path(value).resolve())
     previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         return args.func(args)

@@ -43,13 +43,15 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from c2c import paths
+
 DEFAULT_STATES = 300
 DEFAULT_REPEATS = 5
 FORMAT = "c2c-latency-1"
-ROOT = Path(__file__).resolve().parents[1]
-RUNS = ROOT / "fixtures" / "runs"
-CONTINUOUS = ROOT / "fixtures" / "continuous"
-CASSETTES = ROOT / "cassettes"
+ROOT = Path(__file__).resolve().parents[1]          # where the c2c package is imported from
+RUNS = paths.fixtures() / "runs"
+CONTINUOUS = paths.fixtures() / "continuous"
+CASSETTES = paths.cassettes()
 ATARI_FRAMES = (4, 84, 84)            # the Atari preprocessing stack PPO sees
 ATARI_ACTIONS = 6                     # Pong's full ALE action set
 FRAME_SEED = 0

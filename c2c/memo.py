@@ -57,10 +57,15 @@ class Memo:
         return f"{kind}:{hashlib.sha256(blob).hexdigest()[:40]}"
 
     def get(self, kind: str, content: dict) -> Any | None:
+        """The stored value, or None (always None with ``C2C_MEMO=off``)."""
+        if not enabled():
+            return None
         return self._cache.get(self.key(kind, content))
 
     def put(self, kind: str, content: dict, value: Any) -> None:
-        self._cache.set(self.key(kind, content), value)
+        """Store ``value`` (nothing is stored with ``C2C_MEMO=off``)."""
+        if enabled():
+            self._cache.set(self.key(kind, content), value)
 
     def get_or_compute(self, kind: str, content: dict, compute: Callable[[], Any]) -> Any:
         if not enabled():

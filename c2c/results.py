@@ -26,12 +26,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-RUNS = ROOT / "fixtures" / "runs"
-CONTINUOUS = ROOT / "fixtures" / "continuous"
-TRANSFER = ROOT / "fixtures" / "transfer" / "flappy.json"
-BASELINES = ROOT / "fixtures" / "baselines"
-REACTIVITY = ROOT / "fixtures" / "latency" / "champions.json"
+from c2c import paths
+
+FIXTURES = paths.fixtures()
+ROOT = FIXTURES.parent                   # stored run paths ("fixtures/runs/pong") are relative to it
+RUNS = FIXTURES / "runs"
+CONTINUOUS = FIXTURES / "continuous"
+TRANSFER = FIXTURES / "transfer" / "flappy.json"
+BASELINES = FIXTURES / "baselines"
+REACTIVITY = FIXTURES / "latency" / "champions.json"
 FORMAT = "c2c-results-1"
 SEARCH_P95_S = 1e-3        # a champion whose p95 decision time is over this is marked "searches"
 

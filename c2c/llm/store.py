@@ -39,14 +39,10 @@ class CassetteError(C2CError):
 
 
 def default_root() -> Path:
-    """``$C2C_CASSETTES``, else the ``cassettes/`` of this checkout, else ``./cassettes``."""
-    env = os.environ.get("C2C_CASSETTES")
-    if env:
-        return Path(env)
-    checkout = Path(__file__).resolve().parents[2] / "cassettes"
-    if checkout.is_dir():
-        return checkout
-    return Path("cassettes")
+    """The cassette folder :func:`c2c.paths.cassettes` finds: ``$C2C_CASSETTES``, ``./cassettes``,
+    the checkout's, or the copy installed with the package."""
+    from c2c.paths import cassettes
+    return cassettes()
 
 
 def now_iso() -> str:
@@ -173,6 +169,12 @@ class CassetteStore:
         raise KeyError(f"key prefix {prefix!r} is ambiguous: {', '.join(hits[:5])}")
 
     # -- writing -----------------------------------------------------------
+    def _check_writable(self) -> None:
+        from c2c.paths import is_installed_copy
+        if is_installed_copy(self.root):
+            raise CassetteError(f"{self.root} holds the cassettes installed with c2c, for replay only; to record "
+                                "new exchanges, give a folder of your own: C2C_CASSETTES=DIR or c2c --cassettes DIR")
+
     def save(self, request: Request, response: Response, *, source: str,
              latency_s: float | None, usage_estimated: bool, note: str | None = None,
              extra: dict | None = None) -> Cassette:
@@ -189,6 +191,7 @@ class CassetteStore:
             provenance["note"] = note
         provenance.update({k: v for k, v in (extra or {}).items() if v is not None})
         cassette = Cassette(key, request, response, provenance)
+        self._check_writable()
         text = json.dumps(cassette.to_dict(), indent=2, ensure_ascii=False, sort_keys=False) + "\n"
         problems = credential_findings(text)
         if problems:
@@ -198,6 +201,7 @@ class CassetteStore:
 
     # -- pending manual prompts -------------------------------------------
     def add_pending(self, request: Request) -> str:
+        self._check_writable()
         key = request_key(request)
         atomic_write_text(self.prompt_path(key), request.prompt_text())
         atomic_write_text(self.pending_path(key), json.dumps(
