@@ -295,6 +295,13 @@ class _Search:
 
     def result(self, method: str, before: int, after: int, values: list) -> Refit:
         if self.bar is not None:
+            # A search that ends before its budget is done, not cut short: its bar ends full, at
+            # the steps it took (a notebook bar closed below its total is drawn as a failure).
+            self.bar.total = self.bar.n
+            widgets = getattr(self.bar, "container", None)      # tqdm.notebook draws from its widget's max
+            if widgets is not None:
+                widgets.children[1].max = max(self.bar.n, 1)
+            self.bar.refresh()
             self.bar.close()
         values = [p.value if v == p.value else _clean(v) for p, v in zip(self.constants.parameters, values)]
         return Refit(method=method, variant=self.variant, before=before, after=after,

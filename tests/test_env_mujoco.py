@@ -366,3 +366,21 @@ def test_v4_protocol_names_the_v4_id_and_its_options():
     assert (protocol["version"], protocol["gym_id"], protocol["observation_names"]) == ("v4", "Ant-v4", 27)
     assert protocol["v4_options"]["use_contact_forces"] is False and "v5_options" not in protocol
     assert env.v5_options == {} and make("ant").protocol()["v5_options"]["include_cfrc_ext_in_observation"]
+
+
+def test_a_rendering_env_draws_a_wider_floor_and_steps_the_same():
+    """The gait video never runs off the drawn floor; widening it changes no physics."""
+    import mujoco
+    plain, rendering = make("halfcheetah"), make("halfcheetah", render_mode="rgb_array")
+    model = rendering.env.unwrapped.model
+    planes = [g for g in range(model.ngeom) if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE]
+    assert planes and all(model.geom_size[g][0] >= 1000 for g in planes)
+    a, _ = plain.reset(seed=5)
+    b, _ = rendering.reset(seed=5)
+    rng = np.random.default_rng(1)
+    for _ in range(200):
+        action = rng.uniform(-1, 1, 6)
+        a, ra, *_ = plain.step(action)
+        b, rb, *_ = rendering.step(action)
+        assert a == b and ra == rb
+    assert a["rootx_velocity"][0] != 0.0

@@ -342,6 +342,25 @@ def actuator_names(model: Any) -> list[str]:
     return names
 
 
+RENDERED_FLOOR_HALF_SIZE = 1000.0   # metres: wider than any run of 1,000 steps (HalfCheetah: about 200 m)
+
+
+def _widen_floor(model) -> None:
+    """Draw the floor planes (almost) without end, so a fast runner never leaves the drawn floor.
+
+    Only rendering changes: MuJoCo treats a plane as infinite in collisions whatever its
+    size, which sets only how far it is drawn (and its grid). Done for rendering envs only.
+    """
+    import mujoco
+    for geom in range(model.ngeom):
+        if model.geom_type[geom] == mujoco.mjtGeom.mjGEOM_PLANE and model.geom_size[geom][0] > 0:
+            scale = RENDERED_FLOOR_HALF_SIZE / model.geom_size[geom][0]
+            model.geom_size[geom][0] = model.geom_size[geom][1] = RENDERED_FLOOR_HALF_SIZE
+            material = model.geom_matid[geom]
+            if material >= 0 and not model.mat_texuniform[material]:
+                model.mat_texrepeat[material] *= scale          # the same checker squares, drawn further
+
+
 def _describe_actions(xml_file: str) -> str:
     """One line such as ``6 torques in [-1, 1]: bthigh, ...``, read from the model file.
 
@@ -460,6 +479,8 @@ class MujocoTask(gym.Wrapper):
                 f"the {size} values of {self.gym_id}'s observation under gymnasium "
                 f"{gym.__version__}; its layout has changed, update c2c/envs/mujoco.py")
         self.actuators = tuple(actuator_names(raw.model))
+        if render_mode:
+            _widen_floor(raw.model)
         self.observation_space = NamedValues(list(self.names))
         self._template = dict.fromkeys(self.names)
         self._tick = 0
