@@ -194,7 +194,7 @@ def _run_loop(config, llm, out, progress=True):
 
 
 def cmd_synthesize(args) -> int:
-    from c2c.discrete import Config
+    from c2c.discrete import Config, episode_table
     from c2c.llm import LLM
     from c2c.errors import json_dict
     options = json_dict(args.env_options, "--env-options")
@@ -210,45 +210,8 @@ def cmd_synthesize(args) -> int:
     return rc
 
 
-def episode_table(record) -> str:
-    lines = [f"{'ep':>3} {'score':>7} {'ticks':>7} {'fallbacks':>9}  reply", "-" * 44]
-    for i, ep in enumerate(record.episodes, 1):
-        mark = "  * champion" if record["champion"] and record["champion"]["episode"] == i - 1 else ""
-        reply = "failed" if ep["reply_failure"] else "ok"
-        lines.append(f"{i:>3} {ep['score']!s:>7} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {reply}{mark}")
-    ch, t = record["champion"], record.totals
-    if ch:
-        lines.append(f"champion: episode {ch['episode'] + 1}, score {ch['score']}, {ch['ticks']} ticks, "
-                     f"found after {ch['calls']} calls and {ch['env_steps_before']:,} env steps")
-    est = " (estimated: manual cassettes)" if t["tokens_estimated"] else ""
-    lines.append(f"totals: {t['calls']} calls, {t['input_tokens'] + t['output_tokens']:,} tokens{est}, "
-                 f"{t['env_steps']:,} env steps")
-    return "\n".join(lines)
-
-
-def replay_run(path: Path, progress: bool = True) -> tuple[object, object, str | None]:
-    """Re-run a recorded run from its cassettes (no memo) and compare it episode by episode."""
-    import tempfile
-    from c2c.discrete import Config, Revision
-    from c2c.llm import LLM
-    from c2c.runs import RunRecord
-    recorded = RunRecord.load(path)
-    p = recorded["protocol"]
-    config = Config(**{k: p[k] for k in Config.__dataclass_fields__ if k in p})
-    providers = {e["provider"] for e in recorded["exchanges"] if e.get("provider")}   # older records: anthropic
-    llm = LLM("replay", provider=providers.pop() if len(providers) == 1 else None)
-    with tempfile.TemporaryDirectory() as tmp:
-        fresh = Revision(config, llm, tmp, memo=None, progress=progress).run()
-    for i, (a, b) in enumerate(zip(recorded.episodes, fresh.episodes), 1):
-        for key in ("score", "ticks", "fallbacks", "program"):
-            if a[key] != b[key]:
-                return recorded, fresh, f"episode {i}: recorded {key} {a[key]!r}, replayed {b[key]!r}"
-    if len(recorded.episodes) != len(fresh.episodes):
-        return recorded, fresh, f"recorded {len(recorded.episodes)} episodes, replayed {len(fresh.episodes)}"
-    return recorded, fresh, None
-
-
 def cmd_replay(args) -> int:
+    from c2c.discrete import episode_table, replay_run
     recorded, fresh, diff = replay_run(Path(args.run), progress=not args.quiet)
     print(episode_table(fresh))
     if diff:
@@ -266,6 +229,7 @@ def cmd_demo(args) -> int:
         return 1
     print(f"Replaying the recorded Pong run {path} offline from its cassettes (no API key, no network).\n"
           "Its cassettes were recorded through c2c's manual backend, not from the API.")
+    from c2c.discrete import episode_table, replay_run
     recorded, fresh, diff = replay_run(path, progress=not args.quiet)
     print(episode_table(fresh))
     print(PAPER_PONG)
@@ -314,6 +278,22 @@ def cmd_eval(args) -> int:
         end = (ep["stopped"] or {}).get("message") or ("cap" if ep["truncated"] else "won" if ep["won"] else
                                                         "lost" if ep["lost"] else "ended")
         print(f"{seed:>6} {ep['score']!s:>8} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {end}")
+    return 0
+
+
+def cmd_results(args) -> int:
+    from c2c import results
+    from c2c.llm.store import atomic_write_json
+    reactivity = None
+    if args.measure_latency:
+        from c2c import latency
+        reactivity = latency.measure_reactivity()
+        atomic_write_json(results.REACTIVITY, reactivity, allow_nan=False)
+    result = results.collect(reevaluate=args.reevaluate, reactivity=reactivity)
+    print(results.table(result))
+    if args.json:
+        atomic_write_json(args.json, result)
+        print(f"wrote {args.json}")
     return 0
 
 
@@ -466,7 +446,7 @@ def build_parser() -> argparse.ArgumentParser:
     dm.add_argument("--quiet", action="store_true")
     dm.set_defaults(func=cmd_demo)
 
-    from c2c import baselines, continuous, latency, results, transfer
+    from c2c import baselines, continuous, latency, transfer
     for name, text, add_arguments, run in [
         ("baseline", "measure a uniform random or a PPO baseline on an Atari game (stored in fixtures/baselines)",
          baselines.add_arguments, baselines.run_cli),
@@ -478,12 +458,19 @@ def build_parser() -> argparse.ArgumentParser:
          continuous.add_eval_arguments, continuous.run_eval_cli),
         ("latency", "decision latency of the recorded champions, beside PPO and the paper's figures",
          latency.add_arguments, latency.run_cli),
-        ("results", "every recorded run and champion beside the paper's tables",
-         results.add_arguments, results.run_cli),
     ]:
         sp = command(name, text)
         add_arguments(sp)
         sp.set_defaults(func=_with_llm_target(run))
+
+    rs = command("results", "every recorded run and champion beside the paper's tables")
+    rs.add_argument("--reevaluate", action="store_true",
+                    help="play every champion again from its stored program and show the fresh figure")
+    rs.add_argument("--json", default=None, metavar="FILE", help="also write the full result as JSON")
+    rs.add_argument("--measure-latency", action="store_true",
+                    help="time every discrete champion's decisions now (as c2c latency does) and store them "
+                         "in fixtures/latency/champions.json; otherwise the stored timings are shown")
+    rs.set_defaults(func=cmd_results)
 
     # argparse wraps long subcommand names onto two lines; list them one per line ourselves.
     width = max(len(name) for name in sub.choices) + 2

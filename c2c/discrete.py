@@ -222,3 +222,39 @@ def _public(champion: dict | None) -> dict | None:
     if champion is None:
         return None
     return {k: v for k, v in champion.items() if k != "episode_record"}
+
+
+def episode_table(record) -> str:
+    """A recorded discrete run, one line per episode, then its champion and totals."""
+    lines = [f"{'ep':>3} {'score':>7} {'ticks':>7} {'fallbacks':>9}  reply", "-" * 44]
+    for i, ep in enumerate(record.episodes, 1):
+        mark = "  * champion" if record["champion"] and record["champion"]["episode"] == i - 1 else ""
+        reply = "failed" if ep["reply_failure"] else "ok"
+        lines.append(f"{i:>3} {ep['score']!s:>7} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {reply}{mark}")
+    ch, t = record["champion"], record.totals
+    if ch:
+        lines.append(f"champion: episode {ch['episode'] + 1}, score {ch['score']}, {ch['ticks']} ticks, "
+                     f"found after {ch['calls']} calls and {ch['env_steps_before']:,} env steps")
+    est = " (estimated: manual cassettes)" if t["tokens_estimated"] else ""
+    lines.append(f"totals: {t['calls']} calls, {t['input_tokens'] + t['output_tokens']:,} tokens{est}, "
+                 f"{t['env_steps']:,} env steps")
+    return "\n".join(lines)
+
+
+def replay_run(path: Path, progress: bool = True) -> tuple[object, object, str | None]:
+    """Re-run a recorded run from its cassettes (no memo) and compare it episode by episode."""
+    import tempfile
+    recorded = RunRecord.load(path)
+    p = recorded["protocol"]
+    config = Config(**{k: p[k] for k in Config.__dataclass_fields__ if k in p})
+    providers = {e["provider"] for e in recorded["exchanges"] if e.get("provider")}   # older records: anthropic
+    llm = LLM("replay", provider=providers.pop() if len(providers) == 1 else None)
+    with tempfile.TemporaryDirectory() as tmp:
+        fresh = Revision(config, llm, tmp, memo=None, progress=progress).run()
+    for i, (a, b) in enumerate(zip(recorded.episodes, fresh.episodes), 1):
+        for key in ("score", "ticks", "fallbacks", "program"):
+            if a[key] != b[key]:
+                return recorded, fresh, f"episode {i}: recorded {key} {a[key]!r}, replayed {b[key]!r}"
+    if len(recorded.episodes) != len(fresh.episodes):
+        return recorded, fresh, f"recorded {len(recorded.episodes)} episodes, replayed {len(fresh.episodes)}"
+    return recorded, fresh, None

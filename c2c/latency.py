@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from c2c import paths
+from c2c.champions import continuous_champions, discrete_runs
 
 DEFAULT_STATES = 300
 DEFAULT_REPEATS = 5
@@ -117,20 +118,6 @@ def skipped(name: str, kind: str, why: str) -> dict:
 # ----------------------------------------------------------------------------- discrete champions
 
 
-def discrete_runs(root: Path = RUNS) -> list[Path]:
-    """Recorded discrete runs with a champion, in name order."""
-    from c2c.runs import RunRecord, RunRecordError
-    out = []
-    for path in sorted(root.glob("*/run.json")):
-        try:
-            rec = RunRecord.load(path)
-        except RunRecordError:
-            continue
-        if rec["kind"] == "discrete" and rec["champion"]:
-            out.append(path)
-    return out
-
-
 def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
     """The champion of a recorded run and ``states`` states of one episode it plays (in the sandbox).
 
@@ -196,27 +183,6 @@ def time_program(source: str, entry: str, args: Sequence[Sequence], repeats: int
 
 
 # ----------------------------------------------------------------------------- continuous champions
-
-
-def continuous_champions(root: Path = CONTINUOUS, runs: Path = RUNS) -> list[Path]:
-    """Stored continuous champions: the recorded runs' champion/baseline files first, then
-    fixtures/continuous/*.json for any (task, features) no recorded run covers."""
-    from c2c.continuous import CHAMPION_FORMAT
-    found, covered = [], set()
-    candidates = sorted(runs.glob("*/champion.json")) + sorted(runs.glob("*/baseline.json")) + sorted(root.glob("*.json"))
-    for path in candidates:
-        try:
-            data = json.loads(path.read_text(encoding="utf-8"))
-        except (OSError, ValueError):
-            continue
-        if data.get("format") != CHAMPION_FORMAT:
-            continue
-        what = (data.get("task"), data.get("features"))
-        if what in covered:
-            continue
-        covered.add(what)
-        found.append(path)
-    return found
 
 
 def _loaded_terms(champion: dict):
@@ -553,6 +519,22 @@ def table(result: dict) -> str:
 
 
 # ----------------------------------------------------------------------------- command
+
+
+def measure_reactivity(runs: Path | None = None, states: int | None = None, repeats: int | None = None) -> dict:
+    """Each discrete champion's decision time now, as ``c2c latency`` measures it (contained, per state)."""
+    import datetime
+    import platform
+    from c2c.results import SEARCH_P95_S
+    states, repeats = states or DEFAULT_STATES, repeats or DEFAULT_REPEATS
+    rows = {}
+    for path in discrete_runs(runs):
+        ch, per_state = time_discrete_champion(path, states, repeats)
+        rows[Path(path).parent.name] = {"game": ch["game"], **summarize(per_state),
+                                        "states": len(per_state), "repeats": repeats}
+    return {"format": "c2c-reactivity-1", "limit_s": SEARCH_P95_S, "states": states, "repeats": repeats,
+            "measured_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+            "machine": platform.platform(), "command": "c2c results --measure-latency", "runs": rows}
 
 
 def add_arguments(parser) -> None:

@@ -257,22 +257,6 @@ def atari_baselines(root: Path = BASELINES) -> dict:
     return out
 
 
-def measure_reactivity(runs: Path = RUNS, states: int | None = None, repeats: int | None = None) -> dict:
-    """Each discrete champion's decision time now, as ``c2c latency`` measures it (contained, per state)."""
-    import datetime
-    import platform
-    from c2c import latency
-    states, repeats = states or latency.DEFAULT_STATES, repeats or latency.DEFAULT_REPEATS
-    rows = {}
-    for path in latency.discrete_runs(runs):
-        ch, per_state = latency.time_discrete_champion(path, states, repeats)
-        rows[Path(path).parent.name] = {"game": ch["game"], **latency.summarize(per_state),
-                                        "states": len(per_state), "repeats": repeats}
-    return {"format": "c2c-reactivity-1", "limit_s": SEARCH_P95_S, "states": states, "repeats": repeats,
-            "measured_at": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
-            "machine": platform.platform(), "command": "c2c results --measure-latency", "runs": rows}
-
-
 def stored_reactivity(path: Path = REACTIVITY) -> dict | None:
     if not Path(path).is_file():
         return None
@@ -281,7 +265,7 @@ def stored_reactivity(path: Path = REACTIVITY) -> dict | None:
 
 def collect(reevaluate: bool = False, *, runs: Path = RUNS, continuous: Path = CONTINUOUS,
             transfer: Path = TRANSFER, baselines: Path = BASELINES, reactivity: dict | None = None) -> dict:
-    from c2c.latency import continuous_champions
+    from c2c.champions import continuous_champions
     discrete = [discrete_row(p, reevaluate) for p in discrete_paths(runs)]
     if reactivity is None:
         reactivity = stored_reactivity()
@@ -443,31 +427,3 @@ def models_table(result: dict) -> str:
 def table(result: dict) -> str:
     return "\n\n".join([discrete_table(result), atari_table(result), transfer_table(result),
                         continuous_table(result), models_table(result)])
-
-
-# ----------------------------------------------------------------------------- command
-
-
-def add_arguments(parser) -> None:
-    parser.add_argument("--reevaluate", action="store_true",
-                        help="play every champion again from its stored program and show the fresh figure")
-    parser.add_argument("--json", default=None, metavar="FILE", help="also write the full result as JSON")
-    parser.add_argument("--measure-latency", action="store_true",
-                        help="time every discrete champion's decisions now (as c2c latency does) and store them "
-                             "in fixtures/latency/champions.json; otherwise the stored timings are shown")
-
-
-def run_cli(args) -> int:
-    reactivity = None
-    if args.measure_latency:
-        from c2c.llm.store import atomic_write_json
-        reactivity = measure_reactivity()
-        REACTIVITY.parent.mkdir(parents=True, exist_ok=True)
-        atomic_write_json(REACTIVITY, reactivity, allow_nan=False)
-    result = collect(reevaluate=args.reevaluate, reactivity=reactivity)
-    print(table(result))
-    if args.json:
-        from c2c.llm.store import atomic_write_json
-        atomic_write_json(args.json, result)
-        print(f"wrote {args.json}")
-    return 0

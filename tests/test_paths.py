@@ -45,8 +45,9 @@ def test_the_memo_is_off_for_its_real_user_too(tmp_path, monkeypatch):
 def test_a_non_editable_install_replays_from_any_folder(tmp_path):
     """`pip install .` (not editable) carries the recorded runs; replay and results work from another folder."""
     target = tmp_path / "site"
-    subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--no-build-isolation",
-                    "--target", str(target), str(ROOT)], check=True, capture_output=True, timeout=600)
+    built = subprocess.run([sys.executable, "-m", "pip", "install", "-q", "--no-deps", "--target", str(target),
+                            str(ROOT)], capture_output=True, text=True, timeout=900)
+    assert built.returncode == 0, built.stderr[-3000:]
     assert (target / "c2c" / "_data" / "fixtures" / "runs" / "flappy-3" / "run.json").is_file()
     assert len(list((target / "c2c" / "_data" / "cassettes").glob("*.json"))) == len(
         list((ROOT / "cassettes").glob("*.json")))

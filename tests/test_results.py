@@ -1,7 +1,6 @@
 """The results table reads the recorded fixtures (never pasted numbers) and labels the paper's figures."""
 from __future__ import annotations
 
-import argparse
 import json
 from pathlib import Path
 
@@ -100,10 +99,9 @@ def test_reevaluate_plays_the_champion_again(tmp_path):
 
 
 def test_command_writes_json(tmp_path, capsys):
-    parser = argparse.ArgumentParser()
-    results.add_arguments(parser)
+    from c2c import cli
     out = tmp_path / "results.json"
-    assert results.run_cli(parser.parse_args(["--json", str(out)])) == 0
+    assert cli.main(["results", "--json", str(out)]) == 0
     data = json.loads(out.read_text(encoding="utf-8"))
     assert data["format"] == results.FORMAT and data["reevaluated"] is False
     assert "Atari scores" in capsys.readouterr().out
