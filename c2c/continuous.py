@@ -795,11 +795,7 @@ class Synthesis:
         c = self.config
         done = finished_fit(record, source, seed=seed, purpose=purpose, map_index=map_index, test=test)
         if done is not None:
-            entry = {**done, "index": len(record.data["fits"])}
-            record.totals["env_steps"] += entry["total_env_steps"]
-            record.data["fits"].append(entry)
-            record.data["meta"]["fits_continued"] = record.data["meta"].get("fits_continued", 0) + 1
-            record.save()
+            entry = record.add_fit(done, continued=True)
             self.log(f"{purpose} of {'the raw observation' if map_index is None else f'map {map_index}'} "
                      f"(ARS seed {seed}): continued from the unfinished run at {record.path}")
             return {"entry": entry, "fit": ars.Fit.from_dict(entry), "source": source}
@@ -815,11 +811,8 @@ class Synthesis:
                           env_options=c.env_options, time_limit_s=c.rollout_time_s) if test else None
         record.add_time("fit", time.perf_counter() - t0)
         steps = fit.env_steps + validation["env_steps"] + (tested["env_steps"] if tested else 0)
-        record.totals["env_steps"] += steps
-        entry = {"index": len(record.data["fits"]), "purpose": purpose, "map": map_index, "ars_seed": seed,
-                 **fit.to_dict(), "validation": validation, "test": tested, "total_env_steps": steps}
-        record.data["fits"].append(entry)
-        record.save()
+        entry = record.add_fit({"purpose": purpose, "map": map_index, "ars_seed": seed, **fit.to_dict(),
+                                "validation": validation, "test": tested, "total_env_steps": steps})
         self.log(f"{purpose} of {'the raw observation' if map_index is None else f'map {map_index}'} "
                  f"(ARS seed {seed}): validation median {validation['median_return']:.2f}"
                  + (f", test median {tested['median_return']:.2f}" if tested else ""))
@@ -849,11 +842,11 @@ class Synthesis:
                                                          "refit's test median"},
                                   meta={"executor": self.executor.kind, "workers": self.executor.workers})
         env.close()
-        record.data["fits"] = []
+        record.put("fits", [])
         try:
             samples = map_samples(c)
-            record.data["samples"] = [{"map": s["map"], "env_seed": s["env_seed"], "action_seed": s["action_seed"],
-                                       "steps": len(s["transitions"]), "shared": c.shared_sample} for s in samples]
+            record.put("samples", [{"map": s["map"], "env_seed": s["env_seed"], "action_seed": s["action_seed"],
+                                    "steps": len(s["transitions"]), "shared": c.shared_sample} for s in samples])
             record.totals["env_steps"] += sum(s["env_steps"] for s in samples)
             maps = self.synthesize(record, samples)
             usable = [mp for mp in maps if mp["error"] is None]
@@ -862,9 +855,9 @@ class Synthesis:
             if firsts:
                 best = max(firsts, key=lambda f: f["entry"]["validation"]["median_return"])  # first on ties
                 chosen_map = best["entry"]["map"]
-                record.data["selection"] = {"map": chosen_map, "by": "validation median",
-                                            "validation": {f["entry"]["map"]: f["entry"]["validation"]["median_return"]
-                                                           for f in firsts}}
+                record.put("selection", {"map": chosen_map, "by": "validation median",
+                                         "validation": {f["entry"]["map"]: f["entry"]["validation"]["median_return"]
+                                                        for f in firsts}})
                 refits = [self.fit(record, best["source"], seed=s, purpose="refit", map_index=chosen_map, test=True)
                           for s in c.refit_seeds]
                 chosen = self.median_refit(refits)
@@ -885,10 +878,10 @@ class Synthesis:
                 baseline = self.champion(chosen, map_index=None, record=record)
                 baseline["refit_test_medians"] = [f["entry"]["test"]["median_return"] for f in raws]
                 _write_json(self.out / "baseline.json", baseline)
-                record.data["baseline"] = {"fit": chosen["entry"]["index"],
-                                           "test_median": chosen["entry"]["test"]["median_return"],
-                                           "refit_test_medians": baseline["refit_test_medians"],
-                                           "file": "baseline.json"}
+                record.put("baseline", {"fit": chosen["entry"]["index"],
+                                        "test_median": chosen["entry"]["test"]["median_return"],
+                                        "refit_test_medians": baseline["refit_test_medians"],
+                                        "file": "baseline.json"})
             record.finish("complete")
         except PendingMaps:
             record.finish("pending")

@@ -42,13 +42,14 @@ from typing import Sequence
 
 from c2c.envs.flappy import MAX_TICKS
 from c2c.parallel import SerialExecutor, worker_cache
+from c2c.sandbox import Limits
 
 MULTIPLIERS = (0.25, 0.5, 0.75, 0.9, 1.1, 1.25, 1.5, 2.0, 4.0,
                -0.25, -0.5, -0.75, -0.9, -1.1, -1.25, -1.5, -2.0, -4.0)
 ZERO_TRIES = (0.0, 0.1, -0.1, 0.5, 1.0, -1.0)
 PASSES = 2
 FALLBACK = "noop"                 # the action played when the policy raises or answers nonsense
-ROLLOUT_TIME_S = 30.0 + 0.005 * MAX_TICKS   # per rollout (the discrete loop's episode limit)
+ROLLOUT_TIME_S = Limits.for_cap(MAX_TICKS).time_s   # per rollout: the discrete loop's episode limit
 VALUE_DIGITS = 12                 # significant digits of a written value
 CMA_SIGMA0 = 0.3                  # CMA-ES start step, in units of each parameter's own scale
 CMA_SEED = 12345

@@ -156,6 +156,24 @@ class RunRecord:
         self.data["champion"] = champion
         self.save()
 
+    def put(self, key: str, value: Any) -> None:
+        """Set one top-level field of the kind's own (a continuous run's ``samples``, ``selection``, ...)."""
+        if key in ("format", "kind", "status", "exchanges", "programs", "episodes", "champion", "totals"):
+            raise ValueError(f"{key!r} is kept by RunRecord itself; use its methods")
+        self.data[key] = value
+        self.save()
+
+    def add_fit(self, entry: dict, *, continued: bool = False) -> dict:
+        """Book one ARS fit of a continuous run (``continued``: taken over from the unfinished run)."""
+        fits = self.data.setdefault("fits", [])
+        entry = {"index": len(fits), **{k: v for k, v in entry.items() if k != "index"}}
+        fits.append(entry)
+        self.data["totals"]["env_steps"] += int(entry["total_env_steps"])
+        if continued:
+            self.data["meta"]["fits_continued"] = self.data["meta"].get("fits_continued", 0) + 1
+        self.save()
+        return entry
+
     def add_time(self, kind: str, seconds: float) -> None:
         """Add wall time of one kind. "llm" time is booked to the next exchange (see :meth:`add_exchange`)."""
         if kind not in TIME_KINDS:
