@@ -191,9 +191,12 @@ def _gone(pid: int, within_s: float) -> bool:
 def test_an_interrupt_ends_the_running_child_within_a_second(tmp_path, signum):
     program = tmp_path / "stuck.py"
     program.write_text("def policy(s):\n    while True:\n        pass\n")
+    # A job started in the background (nohup, `cmd &`) inherits SIGINT ignored, and Python then
+    # keeps it ignored: start the host as a terminal would, with SIGINT at its default.
     host = subprocess.Popen([sys.executable, "-m", "c2c", "eval", str(program), "--env", "flappy",
                              "--time-limit", "120"], cwd=tmp_path, stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True,
+                            preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
     child = _wait_for_child(host.pid)
     time.sleep(0.3)
     sent = time.monotonic()
