@@ -69,10 +69,10 @@ def champion_key(ep: dict) -> tuple:
 
 
 def episode_cap(env) -> int | None:
-    proto = env.unwrapped.protocol()
-    for name in ("max_ticks", "max_decisions", "max_steps", "cap"):
-        if isinstance(proto.get(name), int):
-            return proto[name]
+    """The env's episode cap in decisions (every c2c env has ``cap``); None if it has none."""
+    for e in (env, getattr(env, "unwrapped", env)):     # a MuJoCo task wraps Gymnasium's env
+        if hasattr(e, "cap"):
+            return e.cap
     return None
 
 

@@ -60,3 +60,11 @@ def test_every_state_an_env_gives_is_in_its_space(game):
             assert env.observation_space.contains(state), state
             if terminated or truncated:
                 break
+
+
+def test_every_env_states_its_cap():
+    from c2c.discrete import episode_cap
+    assert episode_cap(make("flappy")) == 20_000 and episode_cap(make("flappy", max_ticks=None)) is None
+    assert episode_cap(gym.make("c2c/flappy-v0", max_ticks=9)) == 9
+    if pytest.importorskip("mujoco"):
+        assert episode_cap(make("reacher", max_steps=7)) == 7 and episode_cap(make("halfcheetah")) == 1000

@@ -200,6 +200,11 @@ class AtariGame(gym.Env):
         self._done = True
 
     @property
+    def cap(self) -> int:
+        """The episode cap in decisions (the ``max_decisions`` option)."""
+        return self.max_decisions
+
+    @property
     def object_api(self):
         """The ``objects`` function programs find in their namespace for this env's conventions."""
         from c2c.schema import objects_for

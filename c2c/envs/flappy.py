@@ -201,6 +201,11 @@ class FlappyBird(gym.Env):
         self._done = True
         self._pipes: list[_Pipe] = []
 
+    @property
+    def cap(self) -> int | None:
+        """The episode cap in ticks (the ``max_ticks`` option; None: no cap)."""
+        return self.max_ticks
+
     # --- protocol ----------------------------------------------------------------
     def protocol(self) -> dict[str, Any]:
         """Every constant of the game as configured: physics, geometry, cap, seed, schedule."""

@@ -487,6 +487,11 @@ class MujocoTask(gym.Wrapper):
         self._x_at_reset = 0.0
 
     @property
+    def cap(self) -> int:
+        """The episode cap in steps (the ``max_steps`` option)."""
+        return self.max_steps
+
+    @property
     def v5_options(self) -> dict[str, Any]:
         """The v5 options in force (empty for a v4 env)."""
         return self.options if self.version == "v5" else {}
