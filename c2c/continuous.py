@@ -100,13 +100,11 @@ class Config:
     env_options: dict = field(default_factory=dict)
 
     def __post_init__(self):
-        from c2c.errors import BadValue
+        from c2c.errors import BadValue, require_int
         if self.prompt not in prompts.CONTINUOUS_PROMPTS:
             raise BadValue(f"prompt must be one of {', '.join(prompts.CONTINUOUS_PROMPTS)}, got {self.prompt!r}")
         for name in ("maps", "terms", "max_tokens"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise BadValue(f"{name} must be a positive integer, not {value!r}")
+            require_int(name, getattr(self, name), 1)
         seeds = [self.random_env_seed, self.random_action_seed, self.fit_seed, *self.validation_seeds,
                  *self.test_seeds, *self.refit_seeds]
         if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in seeds):

@@ -49,11 +49,9 @@ class Config:
     sample: int = 0                     # which independent run: the sample index of every request it sends
 
     def __post_init__(self):
-        from c2c.errors import BadValue
+        from c2c.errors import BadValue, require_int
         for name, least in (("episodes", 1), ("max_tokens", 1), ("seed", 0), ("sample", 0), ("memory_mb", 1)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < least:
-                raise BadValue(f"{name} must be an integer of at least {least}, not {value!r}")
+            require_int(name, getattr(self, name), least)
         if self.time_limit_s is not None and not self.time_limit_s > 0:
             raise BadValue(f"time_limit_s must be positive (seconds per episode) or None, not {self.time_limit_s!r}")
         if not isinstance(self.env_options, dict):

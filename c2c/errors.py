@@ -49,6 +49,12 @@ class BadValue(C2CError, ValueError):
     """A value out of range or malformed (a negative seed, a JSON string that does not parse ...)."""
 
 
+def require_int(name: str, value, least: int) -> None:
+    """A :class:`BadValue` unless ``value`` is an int (not a bool) of at least ``least``."""
+    if isinstance(value, bool) or not isinstance(value, int) or value < least:
+        raise BadValue(f"{name} must be an integer of at least {least}, not {value!r}")
+
+
 def one_line(error: BaseException) -> str:
     """``error``'s message on one line: its lines joined by "; ", or by a space after a full stop or colon."""
     text = ""

@@ -335,6 +335,7 @@ class ReferenceObj(Obj):
     ``(other.x - x) * other.dx + (other.y - y) * other.dy < 0``. The reference
     provides ``past`` without a published definition; here it is the mirror image:
     ``other`` moves away from this centre (that product > 0) and they do not touch.
+    Both come from :class:`Obj` with this closing rate.
     """
 
     __slots__ = ()
@@ -345,12 +346,9 @@ class ReferenceObj(Obj):
         return (abs(other.x - self.x) < (self.w + other.w) / 2 + margin
                 and abs(other.y - self.y) < (self.h + other.h) / 2 + margin)
 
-    def approaching(self, other: Obj | None) -> bool:
-        return other is not None and (other.x - self.x) * other.dx + (other.y - self.y) * other.dy < 0
-
-    def past(self, other: Obj | None) -> bool:
-        return (other is not None and (other.x - self.x) * other.dx + (other.y - self.y) * other.dy > 0
-                and not self.touches(other))
+    def _closing_rate(self, other: Obj) -> float:
+        """(c_other - c_self) . (-v_other): positive when ``other`` moves towards this centre."""
+        return -((other.x - self.x) * other.dx + (other.y - self.y) * other.dy)
 
 
 def _reference_entity(key: Any, value: Any) -> bool:
@@ -392,7 +390,7 @@ class ReferenceObjects(Objects):
         return out
 
     def categories(self) -> list[str]:
-        return [key for key, value in self._state.items() if _reference_entity(key, value)]
+        return [key for key in self._state if self._category(key)]
 
 
 def reference_objects(state: dict) -> ReferenceObjects:

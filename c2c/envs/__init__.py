@@ -90,7 +90,6 @@ def _load_families() -> None:
 
 
 def spec(name: str) -> EnvSpec:
-    _load_families()
     key = name.lower()
     if key in _REGISTRY:
         return _REGISTRY[key]
@@ -107,7 +106,6 @@ def spec(name: str) -> EnvSpec:
 
 
 def specs() -> list[EnvSpec]:
-    _load_families()
     return [_REGISTRY[k] for k in sorted(_REGISTRY, key=lambda n: (_REGISTRY[n].family, n))]
 
 
