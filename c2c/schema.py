@@ -47,6 +47,7 @@ _FAST_NUMBER_TYPES = frozenset((int, float))
 _ZERO_PAIR = (0, 0)
 _MEMO_LIMIT = 4096
 _FIELD_KEYS: dict[str, tuple[str, str, str] | None] = {}
+_new = object.__new__
 
 
 def split_key(key: str) -> tuple[str, str | None]:
@@ -252,7 +253,17 @@ class Objects:
                         and type(w) in _FAST_NUMBER_TYPES and type(h) in _FAST_NUMBER_TYPES
                         and type(dx) in _FAST_NUMBER_TYPES and type(dy) in _FAST_NUMBER_TYPES
                         and (orientation is None or type(orientation) in _FAST_NUMBER_TYPES)):
-                    obj = Obj(category, i, x, y, w, h, dx, dy, orientation)
+                    # Obj(...) without the type call and __init__ frame (same fields).
+                    obj = _new(Obj)
+                    obj.category = category
+                    obj.index = i
+                    obj.x = x
+                    obj.y = y
+                    obj.w = w
+                    obj.h = h
+                    obj.dx = dx
+                    obj.dy = dy
+                    obj.orientation = orientation
                 else:
                     obj = _read_carefully(category, i, position, sizes, velocities, orientations)
             if obj is not None:
@@ -324,7 +335,11 @@ class Objects:
 
 def objects(state: dict) -> Objects:
     """Read ``state`` (a dict in the c2c schema) as a collection of boxes; see OBJECT_API_TEXT."""
-    return Objects(state)
+    # Objects(state) without the type call and __init__ frame (same fields).
+    collection = _new(Objects)
+    collection._state = state
+    collection._built = {}
+    return collection
 
 
 class ReferenceObj(Obj):
