@@ -180,6 +180,7 @@ class Revision:
                 is_new_best = champion is None or champion_key(ep) > champion_key(champion["episode_record"])
                 text = feedback.episode_feedback(ep, number=number, champion=_public(champion),
                                                  player=self.facts.player, ignore=self.facts.ignore_contacts,
+                                                 end_words=self.facts.end_words,
                                                  failure=failure)
                 summary = {k: ep[k] for k in ("seed", "score", "return", "ticks", "env_steps", "terminated",
                                               "truncated", "won", "lost", "end", "errors", "fallbacks", "stopped")}

@@ -8,23 +8,13 @@ changed most, the action, the score, and DIED / WON / CONTACT notes.
 from __future__ import annotations
 
 import json
+from typing import Mapping
 
+from c2c.envs import CAP_WORDS
 from c2c.schema import META_KEYS, objects, split_key
 
 TABLE_COLUMNS = 8          # state columns shown, the most changing first
 RAW_STATE_CHARS = 1500     # the raw state in the prompt is abridged to about this
-# Why an episode ended (the env's info["end"]), in the words the model reads.
-END_WORDS = {
-    "cap": "reached the episode cap",
-    "stall": "stopped because no point was scored for too many ticks (stall limit)",
-    "life_lost": "ended when the first life was lost",
-    "game_over": "ended at game over",
-    "frame_limit": "stopped at the emulator's frame limit",
-    "timer": "ended when the game's clock ran out",
-    "ceiling": "ended when the bird hit the ceiling",
-    "ground": "ended when the bird hit the ground",
-    "pipe": "ended when the bird hit a pipe",
-}
 
 
 def flatten(state: dict) -> dict[str, float]:
@@ -108,13 +98,18 @@ def transition_table(rows: list[dict], player: str | None, ignore: tuple[str, ..
 
 
 def episode_feedback(ep: dict, *, number: int, champion: dict | None, player: str | None,
-                     ignore: tuple[str, ...] = (), failure: str | None = None) -> str:
-    """The OBSERVED TRANSITIONS section written after episode ``number`` (1-based)."""
+                     ignore: tuple[str, ...] = (), failure: str | None = None,
+                     end_words: Mapping[str, str] = CAP_WORDS) -> str:
+    """The OBSERVED TRANSITIONS section written after episode ``number`` (1-based).
+
+    ``end_words`` tells the env's end reasons (``ep["end"]``) in words: the game's
+    ``GameFacts.end_words``.
+    """
     lines = []
     if failure:
         lines.append(f"NOTE: your previous reply could not be used: {failure}\n"
                      "The CURRENT CONTROLLER shown above (the last one that loaded) played this episode instead.")
-    end = END_WORDS.get(ep.get("end")) or ("reached the episode cap" if ep.get("truncated") else
+    end = end_words.get(ep.get("end")) or ("reached the episode cap" if ep.get("truncated") else
                                            "won" if ep.get("won") else "lost" if ep.get("lost") else
                                            "ended" if ep.get("terminated") else "stopped")
     lines.append(f"Episode {number}: score {_fmt(ep['score'])}, return {_fmt(ep['return'])}, "

@@ -68,3 +68,33 @@ def test_every_env_states_its_cap():
     assert episode_cap(gym.make("c2c/flappy-v0", max_ticks=9)) == 9
     if pytest.importorskip("mujoco"):
         assert episode_cap(make("reacher", max_steps=7)) == 7 and episode_cap(make("halfcheetah")) == 1000
+
+
+def test_game_facts_live_on_the_env_spec():
+    from c2c import prompts
+    from c2c.envs import GENERIC_MISSION, spec
+    games = [s for s in specs() if s.family != "mujoco"]
+    assert {s.name for s in games} >= {"flappy", "pong", "breakout", "freeway"}
+    for s in games:
+        assert s.facts is not None and s.facts.fallback in s.actions, s.name
+        assert s.facts.end_words["cap"] == "reached the episode cap"
+        assert prompts.facts(s.name) is s.facts
+    assert spec("freeway").facts.player == "chicken" and spec("flappy").facts.player == "bird"
+    assert "pipe" in spec("flappy").facts.end_words and "pipe" not in spec("pong").facts.end_words
+    assert "life_lost" in spec("breakout").facts.end_words
+    assert all(s.facts is None for s in specs() if s.family == "mujoco")
+    with pytest.raises(ValueError, match="not a discrete game"):
+        prompts.facts("hopper")
+    assert prompts.facts("not-a-registered-game").mission == GENERIC_MISSION   # a user's own env
+
+
+def test_feedback_tells_the_end_in_the_games_own_words():
+    from c2c.envs import spec
+    from c2c.feedback import episode_feedback
+    ep = {"score": 3, "return": 3.0, "ticks": 40, "end": "pipe", "terminated": True, "lost": True,
+          "errors": [], "fallbacks": 0, "last": []}
+    flappy = spec("flappy").facts
+    first = episode_feedback(ep, number=1, champion=None, player="bird", end_words=flappy.end_words)
+    assert "40 ticks, ended when the bird hit a pipe." in first
+    generic = episode_feedback(ep, number=1, champion=None, player="bird")
+    assert "40 ticks, lost." in generic

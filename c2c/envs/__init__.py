@@ -25,16 +25,48 @@ import difflib
 import importlib
 from dataclasses import dataclass, field
 from functools import partial
-from typing import Any, Callable
+from types import MappingProxyType
+from typing import Any, Callable, Mapping
 
 import gymnasium as gym
 
 from c2c.errors import BadOption, BadValue, C2CError, UnknownName
 
 
+GENERIC_MISSION = "Play the game as the player and get the highest score you can."
+#: Why an episode ended (the env's ``info["end"]``), in the words the model reads: every family's own.
+CAP_WORDS = MappingProxyType({"cap": "reached the episode cap"})
+
+
+@dataclass(frozen=True)
+class GameFacts:
+    """What the discrete-revision prompts and feedback say about a game, and its fallback action.
+
+    ``mission`` is the prompt's mission line; ``player`` the entity whose contacts
+    the transition table notes, minus the categories in ``ignore_contacts``;
+    ``fallback`` the action the runner plays when the policy fails; ``end_words``
+    maps each ``info["end"]`` reason of the env to the words the feedback uses
+    (a reason not in it is told as won / lost / ended).
+    """
+
+    mission: str = GENERIC_MISSION
+    player: str | None = "player"
+    fallback: str = "noop"
+    ignore_contacts: tuple[str, ...] = ()
+    end_words: Mapping[str, str] = field(default_factory=lambda: CAP_WORDS)
+
+
+def end_words(*families: Mapping[str, str]) -> Mapping[str, str]:
+    """:data:`CAP_WORDS` and a family's own end reasons, read-only."""
+    merged = dict(CAP_WORDS)
+    for words in families:
+        merged.update(words)
+    return MappingProxyType(merged)
+
+
 @dataclass(frozen=True)
 class EnvSpec:
-    """What ``c2c envs`` shows about one environment name."""
+    """What ``c2c envs`` shows about one environment name, and the facts its runs use."""
 
     name: str
     family: str                      # "flappy", "atari" or "mujoco"
@@ -43,6 +75,7 @@ class EnvSpec:
     options: dict[str, str]          # option name -> "meaning (default ...)"
     factory: Callable[..., gym.Env] = field(repr=False, compare=False)
     variants: tuple[str, ...] = ()
+    facts: GameFacts | None = None   # discrete games only: mission, player, fallback, end words
 
 
 _REGISTRY: dict[str, EnvSpec] = {}

@@ -50,7 +50,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from c2c.envs import EnvSpec, register, register_fallback
+from c2c.envs import EnvSpec, GameFacts, end_words, register, register_fallback
 from c2c.envs.spaces import ActionNames, StateDict
 from c2c.schema import CONVENTIONS
 
@@ -74,6 +74,34 @@ PONG_ACTION_INDICES = {"noop": 0, "up": 2, "down": 3}   # ALE indices given by t
 #   "timer"       ends at game over (the game's clock) or the cap; never won or lost;
 #   "game_over"   ends at game over; lost if the game has lives, else neither.
 END_RULES = ("points", "first_life", "margin", "timer", "game_over")
+
+# The end reasons of info["end"] (besides "cap", and "points", which is told as won / lost),
+# in the words the feedback uses.
+END_WORDS = end_words({
+    "stall": "stopped because no point was scored for too many ticks (stall limit)",
+    "life_lost": "ended when the first life was lost",
+    "game_over": "ended at game over",
+    "frame_limit": "stopped at the emulator's frame limit",
+    "timer": "ended when the game's clock ran out",
+})
+
+
+def _facts(mission: str | None = None, ignore_contacts: tuple[str, ...] = (),
+           player: str = "player") -> GameFacts:
+    return GameFacts(mission=mission or GameFacts.mission, player=player,
+                     ignore_contacts=ignore_contacts, end_words=END_WORDS)
+
+
+# What the prompts say about each game (mission line, the entity whose contacts are noted).
+FACTS = {
+    "pong": _facts("You control the player's paddle. Get the highest score you can."),
+    "spaceinvaders": _facts("You control the player's cannon. Get the highest score you can.",
+                            ignore_contacts=("shield",)),
+    "asterix": _facts("You control the player. Get the highest score you can."),
+    "breakout": _facts("You control the player's paddle. Get the highest score you can."),
+    "fishingderby": _facts("You control the player's fishing line. Get the highest score you can."),
+    "freeway": _facts("You control the chicken. Get the highest score you can.", player="chicken"),
+}
 
 _COMMON_OPTIONS = {
     "frameskip": f"frames per decision, the action repeated (default {FRAMESKIP})",
@@ -511,7 +539,7 @@ def _spec(rules: AtariRules) -> EnvSpec:
 
     return EnvSpec(name=rules.name, family="atari", summary=rules.summary,
                    actions=tuple(name for name, _ in rules.actions),
-                   options=_options(rules), factory=factory)
+                   options=_options(rules), factory=factory, facts=FACTS.get(rules.name, _facts()))
 
 
 def _ocatari_modules() -> set[str]:

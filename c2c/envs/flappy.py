@@ -26,7 +26,7 @@ from typing import Any, Iterable
 import gymnasium as gym
 import numpy as np
 
-from c2c.envs import EnvSpec, register
+from c2c.envs import EnvSpec, GameFacts, end_words, register
 from c2c.envs.spaces import ActionNames, StateDict
 
 # --- Geometry (pixels; y grows downward) --------------------------------------
@@ -377,6 +377,17 @@ class FlappyBird(gym.Env):
         return img
 
 
+# What the prompts say about the game; its end reasons (info["end"]) in the feedback's words.
+FACTS = GameFacts(
+    mission="You control the bird. Stay alive as long as you can and get the highest score you can.",
+    player="bird",
+    end_words=end_words({
+        "ceiling": "ended when the bird hit the ceiling",
+        "ground": "ended when the bird hit the ground",
+        "pipe": "ended when the bird hit a pipe",
+    }),
+)
+
 register(EnvSpec(
     name="flappy",
     family="flappy",
@@ -396,4 +407,5 @@ register(EnvSpec(
     },
     factory=FlappyBird,
     variants=tuple(VARIANTS),
+    facts=FACTS,
 ))

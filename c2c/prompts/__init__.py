@@ -1,36 +1,16 @@
-"""Prompt templates (text files beside this module) and the per-game facts prompts use.
+"""Prompt templates (text files beside this module), and the per-game facts prompts use.
 
-Everything a prompt says about a particular game lives here, in one place:
-the mission line, which entity is the player (for CONTACT notes), and the
-fallback action the runner plays when a policy fails.
+What a prompt says about a particular game (the mission line, which entity is
+the player for CONTACT notes, the fallback action the runner plays when a policy
+fails, the words for how an episode ended) belongs to the game's env spec
+(:class:`c2c.envs.GameFacts`); :func:`facts` reads it from there.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass
 from importlib import resources
 
-
-@dataclass(frozen=True)
-class GameFacts:
-    mission: str
-    player: str | None          # the entity whose contacts are noted in the transition table
-    fallback: str = "noop"
-    ignore_contacts: tuple[str, ...] = ()
-
-
-GENERIC_MISSION = "Play the game as the player and get the highest score you can."
-
-GAMES: dict[str, GameFacts] = {
-    "pong": GameFacts("You control the player's paddle. Get the highest score you can.", "player"),
-    "spaceinvaders": GameFacts("You control the player's cannon. Get the highest score you can.", "player",
-                               ignore_contacts=("shield",)),
-    "asterix": GameFacts("You control the player. Get the highest score you can.", "player"),
-    "breakout": GameFacts("You control the player's paddle. Get the highest score you can.", "player"),
-    "fishingderby": GameFacts("You control the player's fishing line. Get the highest score you can.", "player"),
-    "freeway": GameFacts("You control the chicken. Get the highest score you can.", "chicken"),
-    "flappy": GameFacts("You control the bird. Stay alive as long as you can and get the highest score you can.",
-                        "bird", ignore_contacts=()),
-}
+from c2c.envs import GameFacts, spec
+from c2c.errors import BadValue, UnknownName
 
 
 # The continuous (feature-map) prompts, by the name a run records in its protocol -> template file.
@@ -44,7 +24,19 @@ LEGACY_CONTINUOUS_PROMPT = "informative"
 
 
 def facts(game: str) -> GameFacts:
-    return GAMES.get(game, GameFacts(GENERIC_MISSION, "player"))
+    """The facts of discrete game ``game``, from its env spec (see :class:`c2c.envs.GameFacts`).
+
+    A game c2c has not registered (a user's own env, made by their own factory) gets
+    the generic facts: the generic mission, entity "player", fallback "noop".
+    """
+    try:
+        found = spec(game)
+    except UnknownName:
+        return GameFacts()
+    if found.facts is None:
+        raise BadValue(f"{found.name} is a {found.family} task, not a discrete game: it has no mission or "
+                       "fallback action; `c2c envs` lists the games")
+    return found.facts
 
 
 def template(name: str) -> str:
