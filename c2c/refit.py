@@ -16,7 +16,11 @@ that did not change keeps its original token text: writing back the start
 values gives the same source, byte for byte. A refitted program is an ordinary
 program (a source text); it is checked and loaded like any other.
 
-Two searches over the parameters, both scored by ticks survived (cap 20,000):
+Two searches over the parameters, both maximising an *objective* of the program
+text: by default :class:`Survival`, ticks survived in one Flappy Bird episode
+(cap 20,000), the paper's; :class:`EpisodeScore` is the score of one episode of
+any discrete c2c game. A search stops early once the objective's ``target`` is
+reached.
 
 - :func:`coordinate`, the reference's greedy coordinate search: each parameter in
   turn tries its value times each of :data:`MULTIPLIERS` (a zero tries
@@ -38,7 +42,7 @@ import ast
 import math
 import time
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Protocol, Sequence
 
 from c2c.envs.flappy import MAX_TICKS
 from c2c.parallel import SerialExecutor, worker_cache
@@ -238,6 +242,95 @@ def _survive(source: str, env) -> dict:
     return {"ticks": steps if ok else 0, "env_steps": steps, "end": end, "fallbacks": fallbacks, "error": error}
 
 
+# --- objectives ------------------------------------------------------------------------
+
+class Objective(Protocol):
+    """What a refit maximises: one rollout of a program text, scored.
+
+    Calling it returns a dict with ``value`` (higher is better), ``env_steps``,
+    ``end`` and ``error`` (None, or why the rollout failed: a failed rollout
+    scores its worst value). It is sent to executor workers, so it must pickle.
+    """
+
+    name: str             # what it is played on, for summaries and progress bars ("narrow")
+    unit: str             # what value counts ("ticks", "points")
+    target: float         # a search stops once the best value reaches it
+
+    def __call__(self, source: str) -> dict: ...
+
+
+@dataclass(frozen=True)
+class Survival:
+    """Ticks survived in one Flappy Bird episode on ``variant`` (None: the base game), capped at ``cap``."""
+
+    variant: str | None = None
+    cap: int = MAX_TICKS
+    time_s: float = ROLLOUT_TIME_S
+    unit = "ticks"
+
+    @property
+    def name(self) -> str:
+        return str(self.variant)
+
+    @property
+    def target(self) -> float:
+        return self.cap
+
+    def __call__(self, source: str) -> dict:
+        r = survival(source, self.variant, self.cap, self.time_s)
+        return {**r, "value": r["ticks"]}
+
+
+@dataclass(frozen=True)
+class EpisodeScore:
+    """The score of one episode of discrete game ``game`` (any c2c env name, with ``options``).
+
+    The episode is the one a discrete revision run plays: reset ``seed``, the
+    game's fallback action, the time limits of its episode cap (see
+    :func:`c2c.rollout.play_contained`). A stopped episode, or one whose program
+    does not load, scores ``-inf``. ``target`` (default: none) ends a search early.
+    """
+
+    game: str
+    options: tuple = ()               # (name, value) pairs of env options, sorted
+    seed: int | None = 42
+    target: float = math.inf
+    unit = "points"
+
+    @classmethod
+    def of(cls, game: str, options: dict | None = None, **kw: Any) -> "EpisodeScore":
+        return cls(game, tuple(sorted((options or {}).items())), **kw)
+
+    @property
+    def name(self) -> str:
+        return self.game + "".join(f" {k}={v!r}" for k, v in self.options)
+
+    def __call__(self, source: str) -> dict:
+        from c2c import prompts
+        from c2c.discrete import episode_cap
+        from c2c.envs import make
+        from c2c.rollout import play_contained
+        env = worker_cache(("refit-episode", self.game, self.options), lambda: make(self.game, **dict(self.options)))
+        ep = play_contained(source, lambda: env, seed=self.seed, fallback=prompts.facts(self.game).fallback,
+                            limits=Limits.for_cap(episode_cap(env)))
+        stopped = ep["stopped"]
+        return {"value": ep["score"] if not stopped and ep["score"] is not None else -math.inf,
+                "env_steps": ep["env_steps"] or 0, "end": stopped["kind"] if stopped else ep["end"],
+                "fallbacks": ep["fallbacks"], "error": stopped["message"] if stopped else None}
+
+
+def objective_of(objective: "Objective | str | None", cap: int = MAX_TICKS) -> "Objective":
+    """``objective`` itself, or for a Flappy variant name (None: the base game) ``Survival(variant, cap)``."""
+    if objective is None or isinstance(objective, str):
+        return Survival(objective, cap)
+    return objective
+
+
+def _score(objective: Objective, source: str) -> dict:
+    """Runs in an executor worker: one rollout of ``source`` under ``objective``."""
+    return objective(source)
+
+
 # --- the searches ---------------------------------------------------------------------
 
 @dataclass
@@ -245,9 +338,9 @@ class Refit:
     """What one refit did: its method, spend, and the constants it moved."""
 
     method: str
-    variant: str | None
-    before: int                   # ticks survived by the start program
-    after: int                    # ticks survived by the refitted program
+    objective: str                # what it was played on (the objective's name: a variant, a game)
+    before: float                 # the objective's value for the start program (ticks survived, points)
+    after: float                  # ... and for the refitted program
     env_steps: int                # every env step of the search, the start's rollout included
     rollouts: int
     values: list
@@ -260,16 +353,18 @@ class Refit:
     def to_dict(self) -> dict:
         return dict(self.__dict__)
 
+    unit: str = "ticks"
+
     def summary(self) -> str:
-        return (f"{self.method} on {self.variant}: {self.before} -> {self.after} ticks, "
+        return (f"{self.method} on {self.objective}: {self.before} -> {self.after} {self.unit}, "
                 f"{self.env_steps:,} env steps, moved {format_moved(self.moved)}")
 
 
 class _Search:
     """Evaluates batches of value vectors in order, counting env steps; keeps the best."""
 
-    def __init__(self, constants: Constants, variant, executor, cap, budget, progress):
-        self.constants, self.variant, self.cap, self.budget = constants, variant, cap, budget
+    def __init__(self, constants: Constants, objective: Objective, executor, budget, progress):
+        self.constants, self.objective, self.budget = constants, objective, budget
         self.executor = executor or SerialExecutor()
         self.env_steps = self.rollouts = 0
         self.errors: list[str] = []
@@ -277,14 +372,17 @@ class _Search:
         self.bar = None
         if progress:
             from tqdm.auto import tqdm
-            self.bar = tqdm(total=budget, unit="step", desc=f"refit {variant}", leave=True)
+            self.bar = tqdm(total=budget, unit="step", desc=f"refit {objective.name}", leave=True)
 
     def spent(self) -> bool:
         return self.budget is not None and self.env_steps >= self.budget
 
-    def evaluate(self, batch: list[list[float]]) -> list[int]:
+    def reached(self, best: float) -> bool:
+        return best >= self.objective.target
+
+    def evaluate(self, batch: list[list[float]]) -> list[float]:
         sources = [self.constants.write(v) for v in batch]
-        results = self.executor.map(survival, [(s, self.variant, self.cap) for s in sources])
+        results = self.executor.map(_score, [(self.objective, s) for s in sources])
         for r in results:
             self.env_steps += r["env_steps"]
             self.rollouts += 1
@@ -292,7 +390,7 @@ class _Search:
                 self.errors.append(r["error"])
         if self.bar is not None:
             self.bar.update(sum(r["env_steps"] for r in results))
-        return [r["ticks"] for r in results]
+        return [r["value"] for r in results]
 
     def result(self, method: str, before: int, after: int, values: list) -> Refit:
         if self.bar is not None:
@@ -305,7 +403,7 @@ class _Search:
             self.bar.refresh()
             self.bar.close()
         values = [p.value if v == p.value else _clean(v) for p, v in zip(self.constants.parameters, values)]
-        return Refit(method=method, variant=self.variant, before=before, after=after,
+        return Refit(method=method, objective=self.objective.name, unit=self.objective.unit, before=before, after=after,
                      env_steps=self.env_steps, rollouts=self.rollouts, values=values,
                      moved=self.constants.moved(values), source=self.constants.write(values),
                      budget=self.budget, errors=self.errors, notes=self.notes)
@@ -322,9 +420,11 @@ def candidates(value: float) -> list[float]:
     return out
 
 
-def coordinate(source: str, variant: str | None, *, executor=None, cap: int = MAX_TICKS,
+def coordinate(source: str, objective: Objective | str | None = None, *, executor=None, cap: int = MAX_TICKS,
                passes: int = PASSES, budget: int | None = None, progress: bool = False) -> Refit:
-    """The reference's greedy coordinate search (first strictly longer survival wins).
+    """The reference's greedy coordinate search (the first candidate that scores strictly higher wins).
+
+    ``objective``: an :class:`Objective`, or a Flappy variant name for ``Survival(variant, cap)``.
 
     All candidates of one parameter form one ordered batch; the first of them (in
     :func:`candidates` order) that beats the current best is taken, exactly as if
@@ -332,12 +432,12 @@ def coordinate(source: str, variant: str | None, *, executor=None, cap: int = MA
     search before a batch once it is spent.
     """
     constants = Constants(source)
-    search = _Search(constants, variant, executor, cap, budget, progress)
+    search = _Search(constants, objective_of(objective, cap), executor, budget, progress)
     values = list(constants.values)
     before = best = search.evaluate([values])[0]
     for _ in range(passes):
         for i in range(len(values)):
-            if best >= cap or search.spent():
+            if search.reached(best) or search.spent():
                 break
             tries = candidates(values[i])
             scores = search.evaluate([values[:i] + [t] + values[i + 1:] for t in tries])
@@ -348,19 +448,20 @@ def coordinate(source: str, variant: str | None, *, executor=None, cap: int = MA
     return search.result("coordinate", before, best, values)
 
 
-def cma_es(source: str, variant: str | None, *, budget: int, executor=None, cap: int = MAX_TICKS,
+def cma_es(source: str, objective: Objective | str | None = None, *, budget: int, executor=None, cap: int = MAX_TICKS,
            sigma0: float = CMA_SIGMA0, seed: int = CMA_SEED, popsize: int | None = None,
            progress: bool = False) -> Refit:
     """CMA-ES over the parameters, value_i = start_i + scale_i * x_i with scale_i = |start_i|
-    (1 for a zero), from x = 0; minimises -ticks. When a CMA-ES run stops on its own it
-    restarts from the start with twice the population (IPOP); the search ends when ``budget``
-    env steps are spent or the cap is reached. Keeps the best vector seen (the start included).
+    (1 for a zero), from x = 0; minimises minus the objective's value. When a CMA-ES run stops
+    on its own it restarts from the start with twice the population (IPOP); the search ends when
+    ``budget`` env steps are spent or the objective's target (Flappy: the cap) is reached. Keeps
+    the best vector seen (the start included). ``objective`` as for :func:`coordinate`.
     """
     import cma
     if budget is None or budget <= 0:
         raise ValueError("CMA-ES needs a positive budget in env steps")
     constants = Constants(source)
-    search = _Search(constants, variant, executor, cap, budget, progress)
+    search = _Search(constants, objective_of(objective, cap), executor, budget, progress)
     start = [float(v) for v in constants.values]
     before = best = search.evaluate([list(constants.values)])[0]
     best_values = list(constants.values)
@@ -369,12 +470,12 @@ def cma_es(source: str, variant: str | None, *, budget: int, executor=None, cap:
     scale = [abs(v) if v != 0 else 1.0 for v in start]
     dims = max(len(start), 2)     # cma has no 1-D mode: a padding coordinate changes nothing
     restart = 0
-    while best < cap and not search.spent():
+    while not search.reached(best) and not search.spent():
         options = {"seed": seed + restart, "verbose": -9, "tolflatfitness": CMA_FLAT_ITERATIONS}
         if popsize:
             options["popsize"] = popsize * 2 ** restart
         es = cma.CMAEvolutionStrategy([0.0] * dims, sigma0, options)
-        while best < cap and not search.spent() and not es.stop():
+        while not search.reached(best) and not search.spent() and not es.stop():
             xs = es.ask()
             batch = [[_clean(s + k * x) for s, k, x in zip(start, scale, xv)] for xv in xs]
             scores = search.evaluate(batch)
@@ -389,13 +490,14 @@ def cma_es(source: str, variant: str | None, *, budget: int, executor=None, cap:
     return search.result("cma", before, best, best_values)
 
 
-def refit(source: str, variant: str | None, method: str = "coordinate", *, budget: int | None = None,
-          executor=None, cap: int = MAX_TICKS, progress: bool = False) -> Refit:
-    """Refit ``source``'s constants on ``variant`` with ``method`` (``coordinate`` or ``cma``)."""
+def refit(source: str, objective: Objective | str | None = None, method: str = "coordinate", *,
+          budget: int | None = None, executor=None, cap: int = MAX_TICKS, progress: bool = False) -> Refit:
+    """Refit ``source``'s constants for ``objective`` (an :class:`Objective`, or a Flappy variant
+    name for ``Survival(variant, cap)``) with ``method`` (``coordinate`` or ``cma``)."""
     if method == "coordinate":
-        return coordinate(source, variant, executor=executor, cap=cap, budget=budget, progress=progress)
+        return coordinate(source, objective, executor=executor, cap=cap, budget=budget, progress=progress)
     if method == "cma":
         if budget is None:
             raise ValueError("CMA-ES needs a budget in env steps")
-        return cma_es(source, variant, budget=budget, executor=executor, cap=cap, progress=progress)
+        return cma_es(source, objective, budget=budget, executor=executor, cap=cap, progress=progress)
     raise ValueError(f"unknown refit method {method!r}; use one of: {', '.join(METHODS)}")

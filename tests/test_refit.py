@@ -170,3 +170,49 @@ def test_coordinate_search_takes_the_first_strictly_better_candidate():
     scores = [refit.survival(src.replace("400.0", repr(v)), None, SMALL_CAP)["ticks"] for v in first]
     expected = next((v for v, s in zip(first, scores) if s > r.before), 400.0)
     assert r.values == [expected]
+
+
+# --- objectives ---------------------------------------------------------------------------
+
+class _CloseToSeven:
+    """A custom objective that never runs the program: minus the first constant's distance to 7."""
+
+    name, unit, target = "seven", "closeness", 0.0
+
+    def __call__(self, source: str) -> dict:
+        value = refit.Constants(source).values[0]
+        return {"value": -abs(value - 7), "env_steps": 1, "end": None, "error": None}
+
+
+def test_a_search_maximises_whatever_objective_it_is_given():
+    r = refit.coordinate("GAIN = 2.0\n", _CloseToSeven(), executor=SerialExecutor())
+    # first strictly better candidate, two passes: 2.0 -> 2.2 (x1.1), then 2.2 -> 2.42 (x1.1)
+    assert r.values == [2.42] and r.before == -5.0 and r.after == pytest.approx(-4.58)
+    assert r.summary().startswith("coordinate on seven: -5.0 -> -4.58") and r.unit == "closeness"
+    cma = refit.cma_es("GAIN = 2.0\n", _CloseToSeven(), budget=400, executor=SerialExecutor())
+    assert cma.after > cma.before and abs(cma.values[0] - 7) < 1
+
+
+def test_a_flappy_variant_name_is_shorthand_for_survival():
+    assert refit.objective_of("narrow", SMALL_CAP) == refit.Survival("narrow", SMALL_CAP)
+    assert refit.objective_of(None) == refit.Survival(None, refit.MAX_TICKS)
+    src = "def policy(state):\n    return 'flap' if state['bird'][0][1] > 400.0 else 'noop'\n"
+    survival = refit.Survival("narrow", SMALL_CAP)(src)
+    assert survival["value"] == survival["ticks"] == refit.survival(src, "narrow", SMALL_CAP)["ticks"]
+
+
+def test_episode_score_is_the_score_of_the_discrete_runners_episode():
+    from c2c.envs import make
+    from c2c.rollout import play_contained
+    src = "def policy(state):\n    return 'flap' if state['bird'][0][1] > 300.0 else 'noop'\n"
+    objective = refit.EpisodeScore.of("flappy", {"max_ticks": 600})
+    assert objective.name == "flappy max_ticks=600" and objective.unit == "points"
+    got = objective(src)
+    ep = play_contained(src, lambda: make("flappy", max_ticks=600), seed=42, fallback="noop",
+                        limits=sandbox.Limits.for_cap(600))
+    assert got["value"] == ep["score"] and got["env_steps"] == ep["ticks"] and got["error"] is None
+    broken = objective("def policy(state):\n    while True:\n        pass\n")
+    assert broken["value"] == float("-inf") and broken["error"]
+    r = refit.coordinate(src, objective, executor=SerialExecutor(), passes=1)
+    assert r.after >= r.before and r.unit == "points"
+    assert objective(r.source)["value"] == r.after
