@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import ast
 import math
-import time
 from dataclasses import dataclass, field
 from typing import Any, Protocol, Sequence
 
@@ -207,39 +206,20 @@ def survival(source: str, variant: str | None, cap: int = MAX_TICKS, time_s: flo
 
 
 def _survive(source: str, env) -> dict:
-    """Runs in the contained child."""
+    """Runs in the contained child: the discrete runner's episode (:func:`c2c.rollout.play_episode`)."""
     from c2c import program
-    from c2c.sandbox import WATCH, TimeUp, describe
-    steps = fallbacks = 0
-    end = error = None
+    from c2c.rollout import play_episode
     try:
-        policy = program.load(source)
-        state, _ = env.reset()
-        while True:
-            WATCH.since = time.monotonic()
-            try:
-                action = policy(state)
-            except Exception:
-                action = None
-            WATCH.since = 0.0
-            if type(action) is not str or action not in ("flap", "noop"):
-                action = FALLBACK
-                fallbacks += 1
-            state, _, terminated, truncated, info = env.step(action)
-            steps += 1
-            if terminated or truncated:
-                end = info["end"]
-                break
+        policy = program.load(source, "policy", extras=program.policy_extras(env))
     except program.ProgramError as e:
-        end, error = "rejected", str(e)
-    except TimeUp as e:
-        end, error = "timeout", f"{e} at tick {steps}"
-    except MemoryError:
-        end, error = "memory", f"memory limit reached at tick {steps}"
-    except RecursionError as e:   # module-level code recursing while loading
-        end, error = "error", describe(e)
-    ok = error is None
-    return {"ticks": steps if ok else 0, "env_steps": steps, "end": end, "fallbacks": fallbacks, "error": error}
+        return {"ticks": 0, "env_steps": 0, "end": "rejected", "fallbacks": 0, "error": str(e)}
+    ep = play_episode(policy, env, seed=None, fallback=FALLBACK, keep_last=0)
+    stopped = ep["stopped"]
+    if stopped:        # a time, decision-time or memory limit: scores 0, the reason kept
+        return {"ticks": 0, "env_steps": ep["ticks"], "end": stopped["kind"], "fallbacks": ep["fallbacks"],
+                "error": stopped["message"]}
+    return {"ticks": ep["ticks"], "env_steps": ep["ticks"], "end": ep["end"], "fallbacks": ep["fallbacks"],
+            "error": None}
 
 
 # --- objectives ------------------------------------------------------------------------

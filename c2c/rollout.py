@@ -102,13 +102,18 @@ def episode(*, seed: int | None, stopped: dict | None = None, score: float | Non
 
 
 def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallback: str,
-                 keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> EpisodeRecord:
-    """Play one episode in this process and return its JSON-able record.
+                 keep_last: int = LAST_TRANSITIONS, keep_states: int = 0,
+                 before_decision: Callable[[int, dict], bool] | None = None) -> EpisodeRecord:
+    """Play one episode in this process and return its JSON-able record: c2c's one discrete episode loop.
 
     Runs inside a contained child (:func:`play_contained`), where the sandbox's
     watchdog ends a decision that runs longer than ``Limits.decision_s``.
-    ``keep_states`` > 0 also keeps up to that many visited states, evenly spread
-    (for latency measurements on states the policy itself visits).
+    ``keep_last`` transitions are kept for the feedback (0: none, and no state is
+    copied). ``keep_states`` > 0 also keeps up to that many visited states, evenly
+    spread (for latency measurements on states the policy itself visits).
+    ``before_decision(tick, state)``, if given, is called before each decision (to
+    render a frame, say); when it returns True the episode ends there, neither
+    terminated nor truncated.
     """
     names = env.action_space.names
     valid = frozenset(names)
@@ -128,8 +133,11 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
     try:
         if getattr(env.unwrapped, "probe_before_episode", False):
             _probe(policy, state, watch)
+        copying = keep_last > 0 or keep_states > 0
         while not (terminated or truncated):
-            before = copy_state(state)
+            if before_decision is not None and before_decision(ticks, state):
+                break
+            before = copy_state(state) if copying else None
             raised = False
             t0 = watch.since = time.monotonic()
             try:
@@ -153,9 +161,10 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
             state, reward, terminated, truncated, info = env.step(action)
             ticks += 1
             total_reward += reward
-            last.append({"tick": ticks - 1, "state": before, "action": action, "reward": reward,
-                         "score": _score(state), "terminated": terminated, "truncated": truncated,
-                         "won": bool(state.get("won", False)), "lost": bool(state.get("lost", False))})
+            if keep_last:
+                last.append({"tick": ticks - 1, "state": before, "action": action, "reward": reward,
+                             "score": _score(state), "terminated": terminated, "truncated": truncated,
+                             "won": bool(state.get("won", False)), "lost": bool(state.get("lost", False))})
             if keep_states and ticks % stride == 0:
                 visited.append(before)
                 if len(visited) >= 2 * keep_states:   # keep an even spread over the episode

@@ -15,24 +15,19 @@ def _frames_in_child(source: str, game: str, env_options: dict, seed: int, ticks
 
     from c2c import program
     from c2c.envs import make
+    from c2c.rollout import play_episode
     env = make(game, render_mode="rgb_array", **env_options)
     policy = program.load(source, "policy", extras=program.policy_extras(env))
-    state, _ = env.reset(seed=seed)
-    wanted, out, tick, done = set(ticks), [], 0, False
-    while not done and tick <= max(ticks):
+    wanted, out, last = set(ticks), [], max(ticks)
+
+    def frame(tick: int, state: dict) -> bool:
         if tick in wanted:
             buf = io.BytesIO()
             Image.fromarray(np.asarray(env.render(), dtype=np.uint8)).save(buf, format="PNG")
             out.append({"tick": tick, "png": base64.b64encode(buf.getvalue()).decode(), "score": state["score"][0]})
-        try:
-            action = policy(state)
-        except Exception:
-            action = fallback
-        if action not in env.action_space.names:
-            action = fallback
-        state, _, term, trunc, _ = env.step(action)
-        done = term or trunc
-        tick += 1
+        return tick >= last
+
+    play_episode(policy, env, seed=seed, fallback=fallback, keep_last=0, before_decision=frame)
     return out
 
 
