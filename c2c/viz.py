@@ -9,14 +9,13 @@ from typing import Any
 from c2c import sandbox
 
 
-def _frames_in_child(source: str, game: str, env_options: dict, seed: int, ticks: list[int], fallback: str):
+def _frames_in_child(source: str, env, ticks: list[int], seed: int, fallback: str):
+    """Runs in the contained child, on its copy of the host's env."""
     import numpy as np
     from PIL import Image
 
     from c2c import program
-    from c2c.envs import make
     from c2c.rollout import play_episode
-    env = make(game, render_mode="rgb_array", **env_options)
     policy = program.load(source, "policy", extras=program.policy_extras(env))
     wanted, out, last = set(ticks), [], max(ticks)
 
@@ -33,9 +32,17 @@ def _frames_in_child(source: str, game: str, env_options: dict, seed: int, ticks
 
 def play_frames(source: str, game: str, *, ticks: list[int], seed: int = 42, env_options: dict | None = None,
                 fallback: str = "noop", time_s: float = 120.0) -> list[dict]:
-    """Frames (as PIL images) of ``source`` playing ``game`` at the given ticks, played in the sandbox."""
-    from PIL import Image
-    outcome = sandbox.run(_frames_in_child, source, game, env_options or {}, seed, sorted(ticks), fallback,
+    """Frames (as PIL images) of ``source`` playing ``game`` at the given ticks, played in the sandbox.
+
+    The env is made here (it runs no program code) and the libraries the frames
+    need are loaded here: the contained child plays a copy and imports nothing new.
+    """
+    import numpy  # noqa: F401  (loaded before the child starts)
+    from PIL import Image, PngImagePlugin  # noqa: F401
+
+    from c2c.envs import make
+    env = make(game, render_mode="rgb_array", **(env_options or {}))
+    outcome = sandbox.run(_frames_in_child, source, env, sorted(ticks), seed, fallback,
                           limits=sandbox.Limits(time_s=time_s))
     if not outcome.ok:
         raise RuntimeError(f"could not play the program: {outcome.error}")
