@@ -49,7 +49,7 @@ from c2c.champions import continuous_champions, discrete_runs
 DEFAULT_STATES = 300
 DEFAULT_REPEATS = 5
 FORMAT = "c2c-latency-1"
-ROOT = Path(__file__).resolve().parents[1]          # where the c2c package is imported from
+ROOT = Path(__file__).resolve().parents[2]          # where the c2c package is imported from
 RUNS = paths.fixtures() / "runs"
 CONTINUOUS = paths.fixtures() / "continuous"
 CASSETTES = paths.cassettes()

@@ -508,7 +508,3 @@ def main(argv: list[str] | None = None) -> int:
         return e.exit_code
     finally:
         signal.signal(signal.SIGTERM, previous)
-
-
-if __name__ == "__main__":
-    sys.exit(main())
