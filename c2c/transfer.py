@@ -15,8 +15,6 @@ are studied one after the other, each on every change; the stored file
 """
 from __future__ import annotations
 
-import shlex
-import sys
 from pathlib import Path
 from typing import Sequence
 
@@ -97,37 +95,6 @@ def load_program(path: str | Path) -> str:
     return extract_code(path.read_text(encoding="utf-8"))
 
 
-def add_arguments(parser) -> None:
-    parser.add_argument("program", metavar="RUN|PROGRAM", nargs="+",
-                        help="one or more run folders or run.json files (each one's champion is used), "
-                             "or .py programs; each is studied on every change")
-    parser.add_argument("--variants", nargs="+", default=list(ALL_EIGHT), choices=ALL_EIGHT, metavar="VARIANT",
-                        help=f"dynamics changes to study (default all eight: {' '.join(ALL_EIGHT)})")
-    parser.add_argument("--refit", nargs="+", default=["coordinate"], choices=_refit.METHODS,
-                        help="search method(s); several run one after the other (default coordinate)")
-    parser.add_argument("--budget", type=int, default=None,
-                        help="env steps per refitted cell (coordinate: default the full two passes)")
-    parser.add_argument("--cma-budget", type=int, default=None,
-                        help="env steps per cell for cma when it differs from --budget")
-    parser.add_argument("--workers", type=int, default=None, help="rollout processes (default all cores)")
-    parser.add_argument("--out", default=None, help="write the full results as JSON here")
-
-
-def command(args) -> str:
-    """The ``c2c transfer`` command line that regenerates these results."""
-    parts = ["c2c", "transfer", *(str(p) for p in args.program)]
-    if list(args.variants) != list(ALL_EIGHT):
-        parts += ["--variants", *args.variants]
-    parts += ["--refit", *args.refit]
-    if args.budget is not None:
-        parts += ["--budget", str(args.budget)]
-    if args.cma_budget is not None:
-        parts += ["--cma-budget", str(args.cma_budget)]
-    if args.out:
-        parts += ["--out", str(args.out)]
-    return " ".join(shlex.quote(p) for p in parts)
-
-
 def champions(data: dict) -> list[dict]:
     """The studied programs of a stored transfer file, old single-program files included."""
     if data.get("format") == "c2c-transfer-1":
@@ -135,40 +102,3 @@ def champions(data: dict) -> list[dict]:
     if data.get("format") != FORMAT:
         raise ValueError(f"not a c2c transfer file (format {data.get('format')!r}, expected {FORMAT})")
     return data["champions"]
-
-
-def run_cli(args) -> int:
-    from c2c.program import ProgramError
-    sources = []
-    for program in args.program:
-        try:
-            sources.append(load_program(program))
-        except (OSError, ValueError, ProgramError) as e:
-            print(f"c2c transfer: {program}: {e}", file=sys.stderr)
-            return 2
-    budgets = {m: (args.cma_budget if m == "cma" and args.cma_budget else args.budget) for m in args.refit}
-    if "cma" in budgets and budgets["cma"] is None:
-        print("c2c transfer: --refit cma needs --budget or --cma-budget (env steps per cell)", file=sys.stderr)
-        return 2
-    out = {"format": FORMAT, "command": command(args), "champions": []}
-    executor = make_executor("process", args.workers)
-    try:
-        for program, source in zip(args.program, sources):
-            entry = {"from": str(program), "source": source, "studies": {}}
-            for method in args.refit:
-                try:
-                    study = transfer(source, args.variants, method, budget=budgets[method], executor=executor)
-                except ProgramError as e:
-                    print(f"c2c transfer: {program}: {e}", file=sys.stderr)
-                    return 2
-                entry["studies"][method] = study
-                print(f"{program}\n{table(study)}\n")
-            out["champions"].append(entry)
-            if args.out:                     # written after every champion: an interrupted study keeps its part
-                from c2c.llm.store import atomic_write_json
-                atomic_write_json(args.out, out, ensure_ascii=False)
-    finally:
-        executor.close()
-    if args.out:
-        print(f"wrote {args.out}")
-    return 0

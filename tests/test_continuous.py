@@ -10,6 +10,8 @@ import numpy as np
 import pytest
 
 from c2c import ars, continuous, parallel, prompts
+from c2c.cli import continuous as continuous_cli
+from c2c.continuous import run as continuous_run
 from c2c.errors import EXIT_PENDING
 from c2c.llm import LLM, CassetteStore, Response
 from c2c.runs import RunRecord
@@ -292,13 +294,13 @@ def test_an_interrupted_run_continues_its_finished_fits_and_ends_as_an_unbroken_
         fitted.append(args[1])
         return real_fit_map(*args, **kw)
 
-    monkeypatch.setattr(continuous, "fit_map", fit_then_stop)
+    monkeypatch.setattr(continuous_run, "fit_map", fit_then_stop)
     llm = LLM("replay", CassetteStore(tmp_path / "c"))
     with pytest.raises(KeyboardInterrupt):
         continuous.Synthesis(_tiny_config(), llm, tmp_path / "run", progress=False, log=lambda s: None).run()
     assert json.loads((tmp_path / "run" / "run.json").read_text())["status"] == "interrupted"
     fitted.clear()
-    monkeypatch.setattr(continuous, "fit_map", lambda *a, **kw: (fitted.append(a[1]), real_fit_map(*a, **kw))[1])
+    monkeypatch.setattr(continuous_run, "fit_map", lambda *a, **kw: (fitted.append(a[1]), real_fit_map(*a, **kw))[1])
     lines = []
     again = continuous.Synthesis(_tiny_config(), llm, tmp_path / "run", progress=False, log=lines.append).run()
     assert len(fitted) == 3 and again["meta"]["fits_continued"] == 3       # 2 maps + 1 refit kept, 3 fits left
@@ -414,18 +416,18 @@ def test_fit_and_eval_commands_replay_from_cassettes(tmp_path, monkeypatch, caps
     # the CLI's maps have 14 terms: pad the pendulum map
     padded = [r.replace("math.sin(0.1 * t) + 0.0 * calls]", "math.sin(0.1 * t) + 0.0 * calls] + [0.0] * 8")
               .replace("[0.0] * 5", "[0.0] * 13") for r in replies]
-    pending = continuous.run_fit_cli(_cli(continuous.add_fit_arguments, argv + ["--llm", "manual",
+    pending = continuous_cli.run_fit_cli(_cli(continuous_cli.add_fit_arguments, argv + ["--llm", "manual",
                                                                           "--out", str(tmp_path / "a")]))
     assert pending == EXIT_PENDING and "2 feature-map prompt(s)" in capsys.readouterr().err
     from c2c.llm import answer_pending
     store = CassetteStore(tmp_path / "cassettes")
     for key in store.pending_keys():
         answer_pending(store, key, padded[store.pending_request(key).sample], answered_by="tests (scripted reply)")
-    assert continuous.run_fit_cli(_cli(continuous.add_fit_arguments,
+    assert continuous_cli.run_fit_cli(_cli(continuous_cli.add_fit_arguments,
                                        argv + ["--llm", "replay", "--out", str(tmp_path / "b")])) == 0
     out = capsys.readouterr().out
     assert "champion: map 0" in out and "non-finite" in out
-    assert continuous.run_eval_cli(_cli(continuous.add_eval_arguments,
+    assert continuous_cli.run_eval_cli(_cli(continuous_cli.add_eval_arguments,
                                         [str(tmp_path / "b"), "--seeds", "4000", "4001", "--executor", "serial"])) == 0
     table = capsys.readouterr().out
     champion = continuous.load_champion(tmp_path / "b" / "champion.json")
@@ -435,10 +437,10 @@ def test_fit_and_eval_commands_replay_from_cassettes(tmp_path, monkeypatch, caps
 def test_fit_flags_choose_the_prompt_the_sample_and_the_env_version(tmp_path, monkeypatch, capsys):
     monkeypatch.setenv("C2C_CASSETTES", str(tmp_path / "cassettes"))
     base = [TASK, "--maps", "2", "--executor", "serial", "--quiet", "--llm", "manual"]
-    args = _cli(continuous.add_fit_arguments, base)
+    args = _cli(continuous_cli.add_fit_arguments, base)
     assert (args.prompt, args.shared_sample, args.env_version) == ("paper", False, "v5")
     argv = base + ["--prompt", "informative", "--shared-sample", "--env-version", "v4", "--out", str(tmp_path / "a")]
-    assert continuous.run_fit_cli(_cli(continuous.add_fit_arguments, argv)) == EXIT_PENDING
+    assert continuous_cli.run_fit_cli(_cli(continuous_cli.add_fit_arguments, argv)) == EXIT_PENDING
     capsys.readouterr()
     protocol = json.loads((tmp_path / "a" / "run.json").read_text())["protocol"]
     assert (protocol["prompt"], protocol["shared_sample"]) == ("informative", True)
@@ -504,13 +506,13 @@ def test_eval_fit_never_scores_a_champion_whose_episodes_all_fail(tmp_path, caps
     fails = "def terms(state, t):\n    if t >= 2:\n        raise RuntimeError('boom')\n    return [0.0] * 6\n"
     path = _champion(tmp_path, source=fails)
     argv = [str(path), "--seeds", "4000", "4001", "--executor", "serial"]
-    assert continuous.run_eval_cli(_cli(continuous.add_eval_arguments, argv)) == 1
+    assert continuous_cli.run_eval_cli(_cli(continuous_cli.add_eval_arguments, argv)) == 1
     out = capsys.readouterr()
     assert "median return 0.00" not in out.out and not any(ln.startswith("median") for ln in out.out.splitlines())
     assert "every episode failed (2 of 2): no median return" in out.out and "RuntimeError at tick 2: boom" in out.out
     assert "2 of 2 episodes failed" in out.err
     ok = _champion(tmp_path, "ok.json")
-    assert continuous.run_eval_cli(_cli(continuous.add_eval_arguments, [str(ok), "--seeds", "4000",
+    assert continuous_cli.run_eval_cli(_cli(continuous_cli.add_eval_arguments, [str(ok), "--seeds", "4000",
                                                                          "--executor", "serial"])) == 0
     assert "median return" in capsys.readouterr().out
 
@@ -518,6 +520,6 @@ def test_eval_fit_never_scores_a_champion_whose_episodes_all_fail(tmp_path, caps
 def test_eval_fit_refuses_a_champion_that_reads_absent_names(tmp_path, capsys):
     path = _champion(tmp_path, source=OLD_NAMES)          # fitted before the names were the paper's
     assert continuous.load_champion(path)["source"] == OLD_NAMES
-    code = continuous.run_eval_cli(_cli(continuous.add_eval_arguments, [str(path), "--executor", "serial"]))
+    code = continuous_cli.run_eval_cli(_cli(continuous_cli.add_eval_arguments, [str(path), "--executor", "serial"]))
     err = capsys.readouterr().err
     assert code == 2 and "does not have: 'slider', 'hinge'" in err and "cart_x, pole_angle" in err

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 
 from c2c import latency
+from c2c.cli import latency as latency_cli
 from c2c.envs import make
 from c2c.llm import CassetteStore, Request, Response
 from c2c.runs import RunRecord
@@ -161,14 +162,14 @@ def test_continuous_champion_is_timed_on_its_own_states():
 
 def test_command_line_options():
     parser = argparse.ArgumentParser()
-    latency.add_arguments(parser)
+    latency_cli.add_arguments(parser)
     args = parser.parse_args([])
     assert (args.states, args.repeats, args.json, args.python) == (latency.DEFAULT_STATES, latency.DEFAULT_REPEATS,
                                                                    None, [])
     args = parser.parse_args(["--python", "/a", "--python", "/b"])
     assert args.python == ["/a", "/b"]
     args = parser.parse_args(["--states", "0"])
-    assert latency.run_cli(args) == 2
+    assert latency_cli.run_cli(args) == 2
 
 
 def test_programs_time_in_a_child_interpreter_and_label_it(tmp_path):

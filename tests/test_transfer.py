@@ -8,6 +8,7 @@ from pathlib import Path
 import pytest
 
 from c2c import transfer
+from c2c.cli import transfer as transfer_cli
 from c2c.parallel import SerialExecutor, make_executor
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -51,10 +52,10 @@ def test_cli_writes_the_results_and_the_command(tmp_path, champion, capsys):
     prog.write_text(champion)
     out = tmp_path / "t.json"
     parser = argparse.ArgumentParser()
-    transfer.add_arguments(parser)
+    transfer_cli.add_arguments(parser)
     args = parser.parse_args([str(prog), "--variants", "narrow", "--refit", "coordinate", "--budget",
                               "30000", "--workers", "1", "--out", str(out)])
-    assert transfer.run_cli(args) == 0
+    assert transfer_cli.run_cli(args) == 0
     data = json.loads(out.read_text())
     assert data["command"].startswith("c2c transfer ") and "--budget 30000" in data["command"]
     assert data["format"] == transfer.FORMAT and len(data["champions"]) == 1
@@ -70,16 +71,16 @@ def test_several_programs_are_each_studied_and_a_bad_one_is_named(tmp_path, cham
     second.write_text(champion.replace("def policy", "LABEL = 2\n\ndef policy", 1))
     bad.write_text("def policy(state):\n    return __import__('os')\n")
     parser = argparse.ArgumentParser()
-    transfer.add_arguments(parser)
+    transfer_cli.add_arguments(parser)
     out = tmp_path / "t.json"
     args = parser.parse_args([str(first), str(second), "--variants", "heavy", "--workers", "1", "--out", str(out)])
-    assert transfer.run_cli(args) == 0
+    assert transfer_cli.run_cli(args) == 0
     data = json.loads(out.read_text())
     assert [c["from"] for c in data["champions"]] == [str(first), str(second)]
     assert all(c["studies"]["coordinate"]["rows"][0]["variant"] == "heavy" for c in data["champions"])
     assert data["command"].startswith(f"c2c transfer {first} {second} ")
     args = parser.parse_args([str(first), str(bad), "--variants", "heavy", "--workers", "1"])
-    assert transfer.run_cli(args) == 2 and str(bad) in capsys.readouterr().err
+    assert transfer_cli.run_cli(args) == 2 and str(bad) in capsys.readouterr().err
 
 
 def test_an_old_single_program_file_still_reads():
@@ -92,9 +93,9 @@ def test_an_old_single_program_file_still_reads():
 
 def test_cli_refuses_cma_without_a_budget(tmp_path, champion, capsys):
     parser = argparse.ArgumentParser()
-    transfer.add_arguments(parser)
+    transfer_cli.add_arguments(parser)
     args = parser.parse_args([str(FLAPPY_RUN), "--refit", "cma"])
-    assert transfer.run_cli(args) == 2
+    assert transfer_cli.run_cli(args) == 2
     assert "budget" in capsys.readouterr().err
 
 
