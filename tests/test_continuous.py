@@ -197,6 +197,29 @@ def test_failed_rollouts_end_with_evidence():
     assert ok.error is None and ok.steps > 3 and ok.ret == ok.steps - 1     # v5: no reward on the fall
 
 
+def test_a_map_that_does_not_load_is_a_failed_rollout_with_no_step():
+    rollout = ars.Rollout(np.zeros((1, M)), ars.Normalizer(M).frozen(), 100, True)
+    r = continuous.play(TASK, (), "def terms(s, t):\n    return [0.0] * 4\nraise RuntimeError('at load')\n", M,
+                        rollout)
+    assert r.steps == 0 and r.ret == 0.0 and r.stats.n == 0
+    assert r.error == "ProgramError at tick 0: the program failed while loading: RuntimeError: at load"
+
+
+def test_the_latency_decision_is_the_fits_decision():
+    """c2c latency times the stored champion through the fit's own LinearPolicy and episode loop."""
+    from c2c import latency
+    from c2c.continuous.fitting import LinearPolicy, play_episode
+    path = Path(__file__).resolve().parents[1] / "fixtures/runs/invertedpendulum/baseline.json"   # raw observation
+    ch = latency.continuous_champion(path, states=7)
+    assert len(ch["states"]) == 7 and all(isinstance(t, int) for _, t in ch["states"])
+    env = continuous.make_env(ch["task"], ch["champion"].get("env_options"))
+    ep = play_episode(env, LinearPolicy.of_champion(ch["champion"], None, env), 4000, keep_states=True)
+    assert ep["error"] is None and len(ep["states"]) == ep["steps"]
+    bad = LinearPolicy(lambda s, t: [1.0, float("nan")], 2, np.zeros((1, 2)), np.zeros(2), np.ones(2), -1.0, 1.0)
+    with pytest.raises(ValueError, match="non-finite values at positions \\[1\\]"):
+        bad({}, 0)
+
+
 def _small_fit(executor):
     return continuous.fit_map(TASK, PENDULUM, ars.ARSConfig(iterations=4, probe_every=2), executor, m=M,
                               progress=False)

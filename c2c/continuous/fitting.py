@@ -16,6 +16,7 @@ import numpy as np
 from c2c import ars, parallel, program, sandbox
 from c2c.continuous.checks import _as_terms
 from c2c.continuous.config import ROLLOUT_TIME_S, TERMS, make_env
+from c2c.envs.mujoco import to_vector
 
 
 def _worker_env(task: str, options: tuple):
@@ -42,39 +43,93 @@ def play(task: str, options: tuple, source: str | None, m: int, rollout: ars.Rol
     return ars.Result(r["ret"], r["steps"], stats, r["error"], r["displacement"])
 
 
-def _play_child(env, source: str | None, m: int, rollout: ars.Rollout) -> dict:
-    """Runs in the contained child: the episode, returned as JSON (floats round-trip exactly)."""
-    from c2c.envs.mujoco import to_vector
-    low, high = env.action_space.low, env.action_space.high
-    W, shift, scale = rollout.W, rollout.normalizer.shift, rollout.normalizer.scale
+class LinearPolicy:
+    """The one continuous decision: ``a = clip(W @ ((phi(o, t) - shift) / scale), low, high)``.
+
+    ``terms`` is the loaded map (``phi``), or None for the raw observation. The
+    fit's rollouts, the test episodes and ``c2c latency`` all decide through it.
+    :meth:`features` checks what the map returns (a ``ValueError`` says what is
+    wrong); :meth:`act` is the linear part.
+    """
+
+    def __init__(self, terms, m: int, W: np.ndarray, shift: np.ndarray, scale: np.ndarray, low, high):
+        self.terms, self.m = terms, m
+        self.W, self.shift, self.scale, self.low, self.high = W, shift, scale, low, high
+
+    @classmethod
+    def of_champion(cls, champion: dict, terms, env) -> "LinearPolicy":
+        """The decision of a stored champion (its W and frozen normalizer) on ``env``."""
+        W = np.asarray(champion["W"], dtype=np.float64)
+        frozen = ars.Normalizer.from_dict(champion["normalizer"]).frozen()
+        return cls(terms, W.shape[1], W, frozen.shift, frozen.scale, env.action_space.low, env.action_space.high)
+
+    def features(self, state: dict, t: int) -> np.ndarray:
+        if self.terms is None:
+            return to_vector(state)
+        x = _as_terms(self.terms(state, t), self.m)
+        if isinstance(x, str):
+            raise ValueError(x)
+        return x
+
+    def act(self, x: np.ndarray) -> np.ndarray:
+        return np.minimum(np.maximum(self.W @ ((x - self.shift) / self.scale), self.low), self.high)
+
+    def __call__(self, state: dict, t: int) -> np.ndarray:
+        return self.act(self.features(state, t))
+
+
+def play_episode(env, policy: LinearPolicy, seed: int, *, reward_shift: float = 0.0, collect: bool = False,
+                 keep_states: bool = False) -> dict:
+    """One episode of ``policy`` on ``env`` in this process (a contained child): c2c's one continuous loop.
+
+    Returns the return (each reward minus ``reward_shift``), the steps, the feature
+    rows when ``collect`` (for the normalizer), the visited ``(state, t)`` pairs when
+    ``keep_states``, the error that ended it (None if it ran to its end) and the last info.
+    """
     rows: list[np.ndarray] = []
-    total, steps, error, info = 0.0, 0, None, {}
-    state, info = env.reset(seed=rollout.seed)
+    visited: list[tuple[dict, int]] = []
+    total, steps, error = 0.0, 0, None
+    state, info = env.reset(seed=seed)
     try:
-        terms = program.load(source, "terms", 2).fn if source is not None else None
         done = False
         while not done:
-            if terms is None:
-                x = to_vector(state)
-            else:
-                x = _as_terms(terms(state, steps), m)
-                if isinstance(x, str):
-                    raise ValueError(x)
-            if rollout.collect:
+            if keep_states:
+                visited.append((state, steps))
+            x = policy.features(state, steps)
+            if collect:
                 rows.append(x)
-            action = np.minimum(np.maximum(W @ ((x - shift) / scale), low), high)
-            state, reward, terminated, truncated, info = env.step(action)
-            total += reward - rollout.reward_shift
+            state, reward, terminated, truncated, info = env.step(policy.act(x))
+            total += reward - reward_shift
             steps += 1
             done = terminated or truncated
     except (Exception, sandbox.TimeUp) as e:
-        error = sandbox.bound(f"{type(e).__name__} at tick {steps}: {sandbox.message_of(e)}")
+        error = _ended_by(e, steps)
+    return {"ret": total, "steps": steps, "rows": rows, "states": visited, "error": error, "info": info}
+
+
+def _ended_by(e: BaseException, steps: int) -> str:
+    return sandbox.bound(f"{type(e).__name__} at tick {steps}: {sandbox.message_of(e)}")
+
+
+def _play_child(env, source: str | None, m: int, rollout: ars.Rollout) -> dict:
+    """Runs in the contained child: the episode, returned as JSON (floats round-trip exactly)."""
+    W = rollout.W
+    try:
+        terms = program.load(source, "terms", 2).fn if source is not None else None
+    except (Exception, sandbox.TimeUp) as e:      # the map did not load: no step is played
+        _, info = env.reset(seed=rollout.seed)
+        ep = {"ret": 0.0, "steps": 0, "rows": [], "error": _ended_by(e, 0), "info": info}
+    else:
+        policy = LinearPolicy(terms, m, W, rollout.normalizer.shift, rollout.normalizer.scale,
+                              env.action_space.low, env.action_space.high)
+        ep = play_episode(env, policy, rollout.seed, reward_shift=rollout.reward_shift, collect=rollout.collect)
     stats = None
     if rollout.collect:
+        rows = ep["rows"]
         st = ars.Stats.of(np.array(rows) if rows else np.zeros((0, W.shape[1])))
         stats = {"n": st.n, "mean": st.mean.tolist(), "S": st.S.tolist(), "varied": st.varied.tolist()}
-    return {"ret": float(total), "steps": steps, "stats": stats, "error": error,
-            "displacement": info.get("x_displacement")}
+    return {"ret": float(ep["ret"]), "steps": ep["steps"], "stats": stats, "error": ep["error"],
+            "displacement": ep["info"].get("x_displacement")}
 
 
 class Player:

@@ -45,7 +45,7 @@ One job per module, every name re-exported here (``latency.X``):
 
 The ``c2c latency`` command is in :mod:`c2c.cli.latency`.
 """
-from c2c.latency.continuous import continuous_champion, linear_policy, time_champion
+from c2c.latency.continuous import continuous_champion, time_champion
 from c2c.latency.discrete import discrete_champion, measure_reactivity, time_discrete_champion
 from c2c.latency.interpreters import (ROOT, _time_in_child, child_programs, interpreter_speedups, python_rows,
                                       this_interpreter)
@@ -62,7 +62,7 @@ __all__ = [
     # discrete
     "discrete_champion", "time_discrete_champion", "measure_reactivity",
     # continuous
-    "linear_policy", "continuous_champion", "time_champion",
+    "continuous_champion", "time_champion",
     # ppo
     "ATARI_FRAMES", "ATARI_ACTIONS", "FRAME_SEED", "CNN", "MLP", "ppo_missing", "atari_frames", "ppo_rows",
     # recorded

@@ -2,13 +2,12 @@
 
 The decision is ``clip(W @ normalize(phi(o, t)))`` (or the raw-observation
 linear baseline's); the episode is played and the decision timed, each in a
-contained child. This module keeps its own episode loop (``_continuous_episode``,
-``linear_policy``) rather than :mod:`c2c.continuous`'s rollouts.
+contained child, through the fit's own episode loop and decision
+(:func:`c2c.continuous.fitting.play_episode`, :class:`~c2c.continuous.fitting.LinearPolicy`).
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Any, Callable
 
 from c2c.latency.timing import DEFAULT_REPEATS, DEFAULT_STATES, evenly, time_per_state, timed_contained
 
@@ -20,36 +19,20 @@ def _loaded_terms(champion: dict):
 
 def _continuous_episode(champion: dict, env, seed: int, states: int) -> list:
     """Runs in a contained child: one episode of the stored champion, ``states`` (state, t) pairs kept."""
-    policy = linear_policy(champion, _loaded_terms(champion), env)
-    state, _ = env.reset(seed=seed)
-    visited, t, done = [], 0, False
-    while not done:
-        visited.append([state, t])
-        state, _, terminated, truncated, _ = env.step(policy((state, t)))
-        t, done = t + 1, terminated or truncated
-    return evenly(visited, states)
+    from c2c.continuous.fitting import LinearPolicy, play_episode
+    policy = LinearPolicy.of_champion(champion, _loaded_terms(champion), env)
+    ep = play_episode(env, policy, seed, keep_states=True)
+    if ep["error"]:
+        raise RuntimeError(f"the episode ended early: {ep['error']}")
+    return evenly([list(pair) for pair in ep["states"]], states)
 
 
 def _time_linear(champion: dict, env, states: list, repeats: int) -> list[float]:
-    """Runs in a contained child: the whole decision ``clip(W @ normalize(phi(o, t)))`` timed on ``states``."""
-    return time_per_state(linear_policy(champion, _loaded_terms(champion), env), states, repeats)
-
-
-def linear_policy(champion: dict, terms: Callable | None, env) -> Callable[[tuple], Any]:
-    """``(state, t) -> clip(W @ normalize(phi(state, t)), low, high)``; ``terms`` None: phi is the raw observation."""
-    import numpy as np
-    from c2c import ars
-    from c2c.envs.mujoco import to_vector
-    W = np.asarray(champion["W"], dtype=np.float64)
-    frozen = ars.Normalizer.from_dict(champion["normalizer"]).frozen()
-    shift, scale = frozen.shift, frozen.scale
-    low, high = env.action_space.low.astype(np.float64), env.action_space.high.astype(np.float64)
-
-    def policy(item):
-        state, t = item
-        x = to_vector(state) if terms is None else np.asarray(terms(state, t), dtype=np.float64)
-        return np.minimum(np.maximum(W @ ((x - shift) / scale), low), high)
-    return policy
+    """Runs in a contained child: the whole decision ``clip(W @ normalize(phi(o, t)))`` timed on ``states``,
+    as the fit and the test episodes take it (:class:`c2c.continuous.fitting.LinearPolicy`)."""
+    from c2c.continuous.fitting import LinearPolicy
+    decide = LinearPolicy.of_champion(champion, _loaded_terms(champion), env)
+    return time_per_state(lambda item: decide(item[0], item[1]), states, repeats)
 
 
 def continuous_champion(path: str | Path, states: int = DEFAULT_STATES) -> dict:
