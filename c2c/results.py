@@ -27,6 +27,7 @@ import json
 from pathlib import Path
 
 from c2c import paths
+from c2c.texttable import format_table, note
 
 FIXTURES = paths.fixtures()
 ROOT = FIXTURES.parent                   # stored run paths ("fixtures/runs/pong") are relative to it
@@ -57,9 +58,9 @@ PAPER_EFFORT = {           # how the paper's champion was found
 }
 PAPER_SIX_GAMES = "six Atari games: 120 calls, 487k tokens"
 PAPER_TRANSFER = {
-    "heavy": "survives unchanged (all 3 champions)", "drag": "survives unchanged (all 3 champions)",
-    "shift": "survives unchanged (all 3 champions)", "narrow": "survives unchanged (all 3 champions)",
-    "inverted": "22 -> 27 ticks, never recovered",
+    "heavy": "all 3 survive unchanged", "drag": "all 3 survive unchanged",
+    "shift": "all 3 survive unchanged", "narrow": "all 3 survive unchanged",
+    "inverted": "22 -> 27, never recovered",
 }
 PAPER_TRANSFER_SUMMARY = ("paper: where a champion fails, refitting restored full survival in 3 of 5 cells and "
                           "improved the other 2; inverted is never recovered (22 -> 27 ticks)")
@@ -287,33 +288,40 @@ def _n(x, fmt: str = ",") -> str:
 
 def discrete_table(result: dict) -> str:
     fresh = result["reevaluated"]
-    lines = ["Discrete runs: the champion and what it cost (c2c = recorded here; paper = published)",
-             f"{'run':<14} {'':<6} {'score':>6} {'ticks':>7} {'calls':>5} {'tokens':>9} {'env steps':>11}"
-             + (f" {'fresh score':>11} {'fresh ticks':>11}" if fresh else "") + "  run"]
+    header = ["run", "", "score", "ticks", "calls", "tokens", "env steps"] + (["fresh score", "fresh ticks"]
+                                                                            if fresh else [])
+    rows, totals, papers = [], [], []
     for r in result["discrete"]:
         c = r["champion"]
         est = "*" if c and c["tokens_estimated"] else ""
         if c:
-            line = (f"{r['name']:<14} {'c2c':<6} {c['score']:>6} {c['ticks']:>7} {c['calls']:>5} "
-                    f"{_n(c['tokens']) + est:>9} {_n(c['env_steps_before']):>11}")
+            row = [r["name"], "c2c", c["score"], c["ticks"], c["calls"], _n(c["tokens"]) + est,
+                   _n(c["env_steps_before"])]
         else:
-            line = f"{r['name']:<14} {'c2c':<6} {'-':>6} {'-':>7} {'-':>5} {'-':>9} {'-':>11}"
+            row = [r["name"], "c2c", "-", "-", "-", "-", "-"]
         if fresh:
             f = r["fresh"] or {}
-            line += f" {_n(f.get('score'), ''):>11} {_n(f.get('ticks'), ''):>11}"
-        line += (f"  {r['status']}: {r['episodes']} episodes, {r['total_calls']} calls, "
-                 f"{r['total_tokens']:,}{'*' if r['tokens_estimated'] else ''} tokens, "
-                 f"{r['total_env_steps']:,} env steps in all")
-        lines.append(line)
+            row += [_n(f.get("score"), ""), _n(f.get("ticks"), "")]
+        rows.append(row)
+        totals.append(f"{r['name']}: {r['status']}, {r['episodes']} episodes, {r['total_calls']} calls, "
+                      f"{r['total_tokens']:,}{'*' if r['tokens_estimated'] else ''} tokens, "
+                      f"{r['total_env_steps']:,} env steps")
         p = r["paper"] if r["sample"] == 0 else None     # the paper's line once, under the first run
         if p:
-            lines.append(f"{'':<14} {'paper':<6} {p['score']:>6} {'':>7} {p['calls']:>5} {p['tokens']:>9,} "
-                         f"{p['env_steps_before']:>11,}  {p['text']}")
-    lines.append("score, ticks: the champion's episode; calls, tokens, env steps: spent up to and including the "
-                 "champion's call, env steps before its episode")
+            rows.append(["", "paper", p["score"], "", p["calls"], f"{p['tokens']:,}", f"{p['env_steps_before']:,}"])
+            papers.append(f"{r['game']}: {p['text']}")
+    lines = ["Discrete runs: the champion and what it cost (c2c = recorded here; paper = published)"]
+    lines += format_table(header, rows, "<<" + ">" * (len(header) - 2))
+    lines += note("score, ticks: the champion's episode; calls, tokens, env steps: spent up to and including "
+                  "the champion's call, env steps before its episode")
     if any(r["tokens_estimated"] for r in result["discrete"]):
         lines.append("* estimated token counts (manual cassettes, not API usage)")
+    lines.append("each run in all:")
+    for t in totals:
+        lines += note(t, "  ")
     lines.append(f"paper: {PAPER_SIX_GAMES}")
+    for t in papers:
+        lines += note(t, "  ")
     return "\n".join(lines)
 
 
@@ -324,32 +332,30 @@ def _ms(s: float | None) -> str:
 def atari_table(result: dict) -> str:
     runs = {r["game"]: r for r in result["discrete"] if r["champion"] and r["sample"] == 0}
     measured = result.get("baselines") or {}
-    head = (f"{'game':<14} {'c2c here':>8} {'random here':>11} {'PPO@100k here':>13} {'ms/decision':>11} "
-            f"{'p95 ms':>7}  " + " ".join(f"{c:>10}" for c in ATARI_COLUMNS))
-    lines = ["Atari scores: c2c here (recorded champion), the baselines measured here (c2c baseline), each "
-             "champion's decision time, and the paper's table (its columns are the paper's)", head]
-    searching = []
+    here, paper = [], []
     for game, values in PAPER_ATARI.items():
         r = runs.get(game)
         c = r["champion"] if r else None
         d = (c or {}).get("decision") or {}
         b = measured.get(game, {})
-        mark = " searches" if d.get("searches") else ""
-        if mark:
-            searching.append(game)
-        lines.append(f"{game:<14} {_n(c['score'] if c else None, ''):>8} "
-                     f"{_n(b.get('random', {}).get('score'), ''):>11} {_n(b.get('ppo_100k', {}).get('score'), ''):>13} "
-                     f"{_ms(d.get('median_s')):>11} {_ms(d.get('p95_s')):>7}  "
-                     + " ".join(f"{v:>10,}" for v in values) + mark)
-    lines.append("random here: uniform random actions, median of 10 seeds; PPO@100k here: SB3 PPO CnnPolicy on "
-                 "4x84x84 frames, 100k env steps, CPU, median of 10 seeds; both on c2c's episode rules")
+        here.append([game, _n(c["score"] if c else None, ""), _n(b.get("random", {}).get("score"), ""),
+                     _n(b.get("ppo_100k", {}).get("score"), ""), _ms(d.get("median_s")), _ms(d.get("p95_s")),
+                     "searches" if d.get("searches") else ""])
+        paper.append([game, *(f"{v:,}" for v in values)])
+    lines = note("Atari scores measured here: the recorded champion (c2c), the baselines (c2c baseline), and "
+                 "each champion's decision time")
+    lines += format_table(["game", "c2c", "random", "PPO@100k", "ms/decision", "p95 ms", ""], here, "<>>>>><")
+    lines += note("random: uniform random actions, median of 10 seeds; PPO@100k: SB3 PPO CnnPolicy on 4x84x84 "
+                  "frames, 100k env steps, CPU, median of 10 seeds; both on c2c's episode rules")
     rx = result.get("reactivity")
     if rx:
-        lines.append(f"decision time: median and p95 per state of the champion's own episode, contained "
-                     f"({rx['command']}, {rx['measured_at']}); 'searches': p95 over "
-                     f"{SEARCH_P95_S * 1e3:g} ms, a sign of search or lookahead, which the paper's rule forbids")
+        lines += note(f"decision time: median and p95 per state of the champion's own episode, contained "
+                      f"({rx['command']}, {rx['measured_at']}); 'searches': p95 over "
+                      f"{SEARCH_P95_S * 1e3:g} ms, a sign of search or lookahead, which the paper's rule forbids")
     else:
         lines.append("decision time: not measured (c2c results --measure-latency)")
+    lines += ["", "The paper's Atari table (its columns)"]
+    lines += format_table(["game", *ATARI_COLUMNS], paper)
     return "\n".join(lines)
 
 
@@ -358,10 +364,7 @@ def transfer_table(result: dict) -> str:
     if t is None:
         return "Flappy transfer: no stored study (fixtures/transfer/flappy.json is absent)"
     chs, first = t["champions"], t["methods"][0]
-    lines = [f"Flappy Bird transfer: ticks survived (cap {t['cap']:,}) by {len(chs)} champion(s): zero-shot, "
-             f"and where it fails '-> {first} refit (env steps)'"]
-    lines.append(f"{'variant':<9} " + " ".join(f"{c['name']:<26}" for c in chs) + " paper")
-    others = []
+    rows, others = [], []
     for i, variant in enumerate(r["variant"] for r in chs[0]["rows"]):
         cells = []
         for c in chs:
@@ -369,17 +372,20 @@ def transfer_table(result: dict) -> str:
             cell = f"{r['zero_shot']:>5}"
             if r[first]["refit"] is not None:
                 cell += f" -> {r[first]['refit']:>5} ({r[first]['env_steps']:,})"
-            cells.append(f"{cell:<26}")
+            cells.append(cell)
             others += [f"{c['name']} {variant}: {m} {r[m]['refit']} ({r[m]['env_steps']:,} env steps)"
                        for m in c["methods"][1:] if r[m]["refit"] is not None]
-        lines.append(f"{variant:<9} " + " ".join(cells) + f" {chs[0]['rows'][i]['paper'] or '-'}")
+        rows.append([variant, *cells, chs[0]["rows"][i]["paper"] or "-"])
+    lines = note(f"Flappy Bird transfer: ticks survived (cap {t['cap']:,}) by {len(chs)} champion(s): zero-shot, "
+                 f"and where it fails '-> {first} refit (env steps)'")
+    lines += format_table(["variant", *(c["name"] for c in chs), "paper"], rows, "<" + "<" * len(chs) + "<")
     if others:
-        lines.append("other refits: " + "; ".join(others))
-    lines.append(PAPER_TRANSFER_SUMMARY)
+        lines += note("other refits: " + "; ".join(others))
+    lines += note(PAPER_TRANSFER_SUMMARY)
     stale = [c["name"] for c in chs if c["is_current_champion"] is False]
     if stale:
-        lines.append(f"note: the studied program of {', '.join(stale)} is no longer its run's champion "
-                     f"(re-run: {t['command']})")
+        lines += note(f"note: the studied program of {', '.join(stale)} is no longer its run's champion "
+                      f"(re-run: {t['command']})")
     return "\n".join(lines)
 
 
@@ -388,19 +394,23 @@ def continuous_table(result: dict) -> str:
     if not rows:
         return "Continuous control: no stored champion"
     fresh = result["reevaluated"]
-    tw = max(12, *(len(r["task"]) for r in rows))
-    lines = ["Continuous control: stored champions (test median return) beside the paper's",
-             f"{'task':<{tw}} {'features':<16} {'return':>9} {'displ. m':>9} {'fit env steps':>13} {'paper':>9} "
-             f"{'paper steps':>11}"
-             + (f" {'fresh':>9}" if fresh else "") + "  label"]
-    for r in rows:
-        line = (f"{r['task']:<{tw}} {r['features']:<16} {_n(r['test_median'], ',.2f'):>9} "
-                f"{_n(r['displacement'], ',.2f'):>9} {_n(r['fit_env_steps']):>13} "
-                f"{_n(r['paper'], ',.2f'):>9} {_n(r['paper_env_steps']):>11}")
-        if fresh:
-            line += f" {_n((r['fresh'] or {}).get('test_median'), ',.2f'):>9}"
+    def label(r: dict) -> str:
         prompt = r.get("prompt")
-        lines.append(line + f"  {r['label']}" + (f" [{prompt} prompt]" if prompt and prompt != "paper" else ""))
+        return r["label"] + (f" [{prompt} prompt]" if prompt and prompt != "paper" else "")
+    labelled = any(label(r) for r in rows)
+    header = ["task", "features", "return", "displ. m", "fit env steps", "paper", "paper steps"] + (
+        ["fresh"] if fresh else []) + (["label"] if labelled else [])
+    table_rows = []
+    for r in rows:
+        row = [r["task"], r["features"], _n(r["test_median"], ",.2f"), _n(r["displacement"], ",.2f"),
+               _n(r["fit_env_steps"]), _n(r["paper"], ",.2f"), _n(r["paper_env_steps"])]
+        if fresh:
+            row.append(_n((r["fresh"] or {}).get("test_median"), ",.2f"))
+        if labelled:
+            row.append(label(r))
+        table_rows.append(row)
+    lines = ["Continuous control: stored champions (test median return) beside the paper's"]
+    lines += format_table(header, table_rows, "<<" + ">" * (len(header) - 2 - labelled) + "<" * labelled)
     if any(r["task"] == "halfcheetah" for r in rows):
         lines.append(f"paper HalfCheetah: {PAPER_MUJOCO['halfcheetah']:,.2f} ({PAPER_HALFCHEETAH})")
     return "\n".join(lines)
@@ -408,19 +418,24 @@ def continuous_table(result: dict) -> str:
 
 def models_table(result: dict) -> str:
     """Each run's model beside who answered its calls, so no run is compared without knowing it."""
-    lines = ["Who answered: the model each run asked for, beside the one that wrote its replies",
-             f"{'run':<16} {'model asked':<20} {'answered by':<24} run record"]
-    seen = set()
+    rows, seen, answerers = [], set(), []
     for r in result["discrete"] + result["continuous"]:
         if "answered_by" not in r or r.get("run") in seen:
             continue
         seen.add(r.get("run"))
         run = Path(r["run"])
         shown = run.relative_to(ROOT) if run.is_absolute() and run.is_relative_to(ROOT) else run
-        lines.append(f"{r.get('game') or r.get('task'):<16} {r['model']:<20} {_answered(r['answered_by']):<24} "
-                     f"{shown}")
-    lines.append("unknown (manual): answered through the manual backend before c2c kept who answered "
-                 "(README, 'About the shipped cassettes')")
+        who = _answered(r["answered_by"])
+        if who not in answerers:
+            answerers.append(who)
+        rows.append([str(shown.parent.name if shown.name == "run.json" else shown.name), r["model"],
+                     f"[{answerers.index(who) + 1}]"])
+    lines = ["Who answered: the model each run asked for, beside the one that wrote its replies"]
+    lines += format_table(["run", "model asked", "answered by"], rows, "<<<")
+    for k, who in enumerate(answerers, 1):
+        lines += note(f"[{k}] {who}")
+    lines += note("unknown (manual): answered through the manual backend before c2c kept who answered "
+                  "(README, 'About the shipped cassettes'); each run's record is fixtures/runs/<run>/run.json")
     return "\n".join(lines)
 
 

@@ -37,14 +37,29 @@ def test_discrete_rows_are_read_from_the_run_records(collected, name):
 
 def test_tables_label_the_paper_and_flag_estimated_tokens(collected):
     text = results.table(collected)
+    flowing = " ".join(text.split())                      # notes are wrapped
     for row in collected["discrete"]:
         assert row["name"] in text
         if row["paper"]:
-            assert row["paper"]["text"] in text
+            assert row["paper"]["text"] in flowing
     if any(r["tokens_estimated"] for r in collected["discrete"]):
         assert "* estimated token counts" in text
-    assert "its columns are the paper's" in text
+    assert "The paper's Atari table (its columns)" in text
     json.dumps(collected)
+
+
+def test_tables_fit_a_notebook_output_and_keep_their_columns(collected):
+    from c2c.texttable import format_table
+    text = results.table(collected)
+    assert max(len(line) for line in text.splitlines()) <= 115    # JupyterLab shows ~120 characters
+    assert format_table(["name", "n"], [["a-long-name", 5], ["b", 12345]]) == [
+        "name" + " " * 13 + "n", "a-long-name" + " " * 6 + "5", "b" + " " * 12 + "12345"]
+    # every row of the continuous table puts its return under the header's "return"
+    lines = results.continuous_table(collected).splitlines()
+    header = lines[1]
+    end = header.index("return") + len("return")
+    for line in lines[2:2 + len(collected["continuous"])]:
+        assert line[end - 1] != " " and (len(line) == end or line[end] == " "), line
 
 
 @pytest.mark.skipif(not results.TRANSFER.is_file(), reason="no stored transfer study")
@@ -95,7 +110,8 @@ def test_reevaluate_plays_the_champion_again(tmp_path):
     row = results.discrete_row(rec.path, reevaluate=True)
     assert row["fresh"] == fresh                          # deterministic: the same episode again
     text = results.discrete_table({"reevaluated": True, "discrete": [row]})
-    assert "fresh score" in text and f" {fresh['ticks']} " in text
+    assert "fresh score" in text
+    assert any(line.split()[-2:] == [str(fresh["score"]), str(fresh["ticks"])] for line in text.splitlines())
 
 
 def test_command_writes_json(tmp_path, capsys):

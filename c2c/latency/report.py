@@ -15,6 +15,7 @@ from c2c.latency.interpreters import child_programs, interpreter_speedups, pytho
 from c2c.latency.ppo import ppo_rows
 from c2c.latency.recorded import CASSETTES, PAPER, llm_rows, paper_rows
 from c2c.latency.timing import DEFAULT_REPEATS, DEFAULT_STATES, row
+from c2c.texttable import format_table, note
 
 FORMAT = "c2c-latency-1"
 RUNS = paths.fixtures() / "runs"
@@ -86,21 +87,19 @@ def fmt_s(s: float | None) -> str:
 
 def table(result: dict) -> str:
     rows = result["rows"]
-    width = max(len(r["name"]) for r in rows)
-    lines = [f"decision latency: {result['states']} states x {result['repeats']} repeats, median per state, "
-             "then median / p5 / p95 across states"]
+    lines = note(f"decision latency: {result['states']} states x {result['repeats']} repeats, median per state, "
+                 "then median / p5 / p95 across states")
     machine = result.get("machine")
     if machine:
-        lines.append(f"measured in {machine['implementation']} {machine['python']} ({machine['executable']})")
-    lines += [f"{'row':<{width}}  {'source':<8} {'median':>10} {'p5':>10} {'p95':>10}", "-" * (width + 44)]
-    for r in rows:
-        lines.append(f"{r['name']:<{width}}  {r['source']:<8} {fmt_s(r['median_s']):>10} {fmt_s(r['p5_s']):>10} "
-                     f"{fmt_s(r['p95_s']):>10}")
+        lines += note(f"measured in {machine['implementation']} {machine['python']} ({machine['executable']})")
+    lines += format_table(["row", "source", "median", "p5", "p95"],
+                          [[r["name"], r["source"], fmt_s(r["median_s"]), fmt_s(r["p5_s"]), fmt_s(r["p95_s"])]
+                           for r in rows], "<<>>>")
     shown = set()
     for r in rows:
         if r["source"] == "skipped" and r["note"] not in shown:
             shown.add(r["note"])
-            lines.append(r["note"])
+            lines += note(r["note"])
     if result["ratios"]:
         lines.append("ratios (PPO median / controller median):")
         for q in result["ratios"]:
