@@ -21,7 +21,7 @@ from c2c import feedback, prompts, sandbox
 from c2c.llm import LLM, Cassette, Request
 from c2c.memo import Memo
 from c2c.program import ProgramError, extract_code
-from c2c.rollout import LAST_TRANSITIONS, RECORD_VERSION, play_contained
+from c2c.rollout import LAST_TRANSITIONS, RECORD_VERSION, Episode, play_contained
 from c2c.runs import RunRecord
 from c2c.schema import OBJECT_API_TEXT
 
@@ -61,9 +61,9 @@ class Config:
         return dataclasses.asdict(self)
 
 
-def champion_key(ep: dict) -> tuple:
+def champion_key(ep: Episode) -> tuple:
     """Higher is better: score, then ticks survived, then fewer fallback actions."""
-    return (ep["score"] if ep["score"] is not None else float("-inf"), ep["ticks"] or 0, -(ep["fallbacks"] or 0))
+    return (ep.score if ep.score is not None else float("-inf"), ep.ticks or 0, -(ep.fallbacks or 0))
 
 
 def episode_cap(env) -> int | None:
@@ -113,7 +113,7 @@ class Revision:
                        if config.time_limit_s else sandbox.Limits.for_cap(cap, memory_mb=config.memory_mb))
 
     # -- one episode, memoised -------------------------------------------------------
-    def play(self, source: str) -> dict:
+    def play(self, source: str) -> Episode:
         c = self.config
         content = {"program": source, "game": c.game, "env_options": c.env_options, "seed": c.seed,
                    "fallback": self.facts.fallback, "keep_last": LAST_TRANSITIONS,
@@ -121,12 +121,11 @@ class Revision:
         if self.memo is not None:
             hit = self.memo.get("episode", content)
             if hit is not None:
-                return hit
+                return Episode.from_dict(hit)
         env = self.env
         ep = play_contained(source, lambda: env, seed=c.seed, fallback=self.facts.fallback, limits=self.limits)
-        ep.pop("states", None)
-        if self.memo is not None and ep["stopped"] is None:   # a timeout depends on the machine: never memoised
-            self.memo.put("episode", content, ep)
+        if self.memo is not None and ep.stopped is None:   # a timeout depends on the machine: never memoised
+            self.memo.put("episode", content, ep.to_dict())
         return ep
 
     # -- one call ------------------------------------------------------------------
@@ -182,22 +181,24 @@ class Revision:
                                                  player=self.facts.player, ignore=self.facts.ignore_contacts,
                                                  end_words=self.facts.end_words,
                                                  failure=failure)
-                summary = {k: ep[k] for k in ("seed", "score", "return", "ticks", "env_steps", "terminated",
-                                              "truncated", "won", "lost", "end", "errors", "fallbacks", "stopped")}
+                played = ep.to_dict()
+                summary = {k: played[k] for k in ("seed", "score", "return", "ticks", "env_steps", "terminated",
+                                                  "truncated", "won", "lost", "end", "errors", "fallbacks",
+                                                  "stopped")}
                 summary.update(program=current_index, exchange=exchange, reply_failure=failure, feedback=text,
                                champion=is_new_best)
                 index = record.add_episode(summary)
                 if is_new_best:
                     steps_before = sum(e["env_steps"] or 0 for e in record.episodes[:index])
-                    champion = {"episode": index, "program": current_index, "score": ep["score"],
-                                "ticks": ep["ticks"], "fallbacks": ep["fallbacks"], "calls": number,
-                                "env_steps_before": steps_before, "episode_record": summary}
+                    champion = {"episode": index, "program": current_index, "score": ep.score,
+                                "ticks": ep.ticks, "fallbacks": ep.fallbacks, "calls": number,
+                                "env_steps_before": steps_before, "episode_record": ep}
                     record.set_champion(_public(champion))
                     record.totals["env_steps_before_champion"] = steps_before
                     record.save()
                 bar.update(1)
-                msg = (f"episode {number:2d}: score {ep['score']!s:>6}  ticks {ep['ticks']!s:>6}  "
-                       f"fallbacks {ep['fallbacks']!s:>5}  {'reply failed: ' + failure.splitlines()[0] if failure else ''}"
+                msg = (f"episode {number:2d}: score {ep.score!s:>6}  ticks {ep.ticks!s:>6}  "
+                       f"fallbacks {ep.fallbacks!s:>5}  {'reply failed: ' + failure.splitlines()[0] if failure else ''}"
                        f"{'  * champion' if is_new_best else ''}")
                 if self.progress:
                     tqdm.write(msg)

@@ -11,6 +11,7 @@ import json
 from typing import Mapping
 
 from c2c.envs import CAP_WORDS
+from c2c.rollout import Episode
 from c2c.schema import META_KEYS, objects, split_key
 
 TABLE_COLUMNS = 8          # state columns shown, the most changing first
@@ -97,39 +98,39 @@ def transition_table(rows: list[dict], player: str | None, ignore: tuple[str, ..
     return "\n".join(lines)
 
 
-def episode_feedback(ep: dict, *, number: int, champion: dict | None, player: str | None,
+def episode_feedback(ep: Episode, *, number: int, champion: dict | None, player: str | None,
                      ignore: tuple[str, ...] = (), failure: str | None = None,
                      end_words: Mapping[str, str] = CAP_WORDS) -> str:
     """The OBSERVED TRANSITIONS section written after episode ``number`` (1-based).
 
-    ``end_words`` tells the env's end reasons (``ep["end"]``) in words: the game's
+    ``end_words`` tells the env's end reasons (``ep.end``) in words: the game's
     ``GameFacts.end_words``.
     """
     lines = []
     if failure:
         lines.append(f"NOTE: your previous reply could not be used: {failure}\n"
                      "The CURRENT CONTROLLER shown above (the last one that loaded) played this episode instead.")
-    end = end_words.get(ep.get("end")) or ("reached the episode cap" if ep.get("truncated") else
-                                           "won" if ep.get("won") else "lost" if ep.get("lost") else
-                                           "ended" if ep.get("terminated") else "stopped")
-    lines.append(f"Episode {number}: score {_fmt(ep['score'])}, return {_fmt(ep['return'])}, "
-                 f"{ep['ticks']} ticks, {end}.")
-    if ep.get("stopped"):
-        lines.append(f"The runner stopped the episode: {ep['stopped']['message']}.")
-    if ep["errors"]:
-        lines.append(f"The fallback action was played {ep['fallbacks']} times out of {ep['ticks']} ticks because of:")
-        for e in ep["errors"]:
+    end = end_words.get(ep.end) or ("reached the episode cap" if ep.truncated else
+                                    "won" if ep.won else "lost" if ep.lost else
+                                    "ended" if ep.terminated else "stopped")
+    lines.append(f"Episode {number}: score {_fmt(ep.score)}, return {_fmt(ep.total_return)}, "
+                 f"{ep.ticks} ticks, {end}.")
+    if ep.stopped:
+        lines.append(f"The runner stopped the episode: {ep.stopped['message']}.")
+    if ep.errors:
+        lines.append(f"The fallback action was played {ep.fallbacks} times out of {ep.ticks} ticks because of:")
+        for e in ep.errors:
             lines.append(f"- {e['message']}  (first at tick {e['first_tick']}, {e['count']} times)")
     else:
         lines.append("No errors: every tick your policy returned a valid action.")
     if champion is not None and champion["episode"] != number - 1:
         best = champion["score"]
-        worse = best is not None and (ep["score"] is None
-                                      or (ep["score"], ep["ticks"] or 0) < (best, champion["ticks"] or 0))
+        worse = best is not None and (ep.score is None
+                                      or (ep.score, ep.ticks or 0) < (best, champion["ticks"] or 0))
         if worse:
             lines.append(f"REGRESSION: this is worse than the best controller so far (episode "
                          f"{champion['episode'] + 1}: score {_fmt(best)}, {champion['ticks']} ticks).")
-    rows = ep.get("last") or []
+    rows = ep.last
     lines.append(f"\nThe last {len(rows)} transitions before the episode ended "
                  "(state columns that changed most; the action your policy chose; score after the step):")
     lines.append(transition_table(rows, player, ignore))

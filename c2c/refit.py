@@ -214,12 +214,11 @@ def _survive(source: str, env) -> dict:
     except program.ProgramError as e:
         return {"ticks": 0, "env_steps": 0, "end": "rejected", "fallbacks": 0, "error": str(e)}
     ep = play_episode(policy, env, seed=None, fallback=FALLBACK, keep_last=0)
-    stopped = ep["stopped"]
+    stopped = ep.stopped
     if stopped:        # a time, decision-time or memory limit: scores 0, the reason kept
-        return {"ticks": 0, "env_steps": ep["ticks"], "end": stopped["kind"], "fallbacks": ep["fallbacks"],
+        return {"ticks": 0, "env_steps": ep.ticks, "end": stopped["kind"], "fallbacks": ep.fallbacks,
                 "error": stopped["message"]}
-    return {"ticks": ep["ticks"], "env_steps": ep["ticks"], "end": ep["end"], "fallbacks": ep["fallbacks"],
-            "error": None}
+    return {"ticks": ep.ticks, "env_steps": ep.ticks, "end": ep.end, "fallbacks": ep.fallbacks, "error": None}
 
 
 # --- objectives ------------------------------------------------------------------------
@@ -293,10 +292,10 @@ class EpisodeScore:
         env = worker_cache(("refit-episode", self.game, self.options), lambda: make(self.game, **dict(self.options)))
         ep = play_contained(source, lambda: env, seed=self.seed, fallback=prompts.facts(self.game).fallback,
                             limits=Limits.for_cap(episode_cap(env)))
-        stopped = ep["stopped"]
-        return {"value": ep["score"] if not stopped and ep["score"] is not None else -math.inf,
-                "env_steps": ep["env_steps"] or 0, "end": stopped["kind"] if stopped else ep["end"],
-                "fallbacks": ep["fallbacks"], "error": stopped["message"] if stopped else None}
+        stopped = ep.stopped
+        return {"value": ep.score if not stopped and ep.score is not None else -math.inf,
+                "env_steps": ep.env_steps or 0, "end": stopped["kind"] if stopped else ep.end,
+                "fallbacks": ep.fallbacks, "error": stopped["message"] if stopped else None}
 
 
 def objective_of(objective: "Objective | str | None", cap: int = MAX_TICKS) -> "Objective":

@@ -146,8 +146,8 @@ def replay_champion(rec) -> dict:
     env = make(p["game"], **p["env_options"])
     limits = sandbox.Limits.for_cap(episode_cap(env))
     ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits)
-    return {"score": ep["score"], "ticks": ep["ticks"], "fallbacks": ep["fallbacks"],
-            "stopped": (ep["stopped"] or {}).get("message")}
+    return {"score": ep.score, "ticks": ep.ticks, "fallbacks": ep.fallbacks,
+            "stopped": (ep.stopped or {}).get("message")}
 
 
 def discrete_paths(root: Path = RUNS) -> list[Path]:

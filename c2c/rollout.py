@@ -11,7 +11,8 @@ from __future__ import annotations
 
 import time
 from collections import deque
-from typing import Any, Callable, TypedDict
+from dataclasses import dataclass, field
+from typing import Any, Callable
 
 from c2c import sandbox
 
@@ -63,48 +64,68 @@ class _Errors:
         return out
 
 
-class EpisodeRecord(TypedDict):
-    """What one episode leaves: the JSON-able record every loop reads (see :func:`episode`)."""
+@dataclass(frozen=True)
+class Episode:
+    """One episode of a discrete program: what every loop, feedback and record reads.
+
+    Built in one place, :func:`play_episode` (or :meth:`stopped_before_play` for an
+    episode the sandbox ended before it could report one). An episode the sandbox
+    killed or that crashed is an episode too: ``stopped`` (``{"kind", "message"}``)
+    says why, and what could not be measured is None. :meth:`to_dict` is its JSON
+    form (keys ``return`` and ``env_steps`` included), :meth:`from_dict` reads it back.
+    """
 
     seed: int | None
-    score: float | None
-    ticks: int | None
-    env_steps: int | None
-    terminated: bool
-    truncated: bool
-    won: bool
-    lost: bool
-    end: str | None
-    errors: list[dict]
-    fallbacks: int | None
-    stopped: dict | None           # {"kind", "message"} when the runner or the sandbox ended it
-    last: list[dict]
-    states: list[dict]
-    wall_s: float
+    score: float | None = None
+    total_return: float | None = None     # "return" in JSON (a keyword in Python)
+    ticks: int | None = None
+    terminated: bool = False
+    truncated: bool = False
+    won: bool = False
+    lost: bool = False
+    end: str | None = None                # the env's info["end"]
+    errors: list[dict] = field(default_factory=list)
+    fallbacks: int | None = None
+    stopped: dict | None = None
+    last: list[dict] = field(default_factory=list)     # the last transitions, for the feedback
+    states: list[dict] = field(default_factory=list)   # visited states kept on request (latency)
+    wall_s: float = 0.0
 
+    def __post_init__(self):
+        if self.stopped is not None:
+            object.__setattr__(self, "stopped", {"kind": self.stopped["kind"],
+                                                 "message": sandbox.bound(str(self.stopped["message"]))})
+        for name in ("terminated", "truncated", "won", "lost"):
+            object.__setattr__(self, name, bool(getattr(self, name)))
 
-def episode(*, seed: int | None, stopped: dict | None = None, score: float | None = None,
-            total_return: float | None = None, ticks: int | None = None, terminated: bool = False,
-            truncated: bool = False, won: bool = False, lost: bool = False, end: str | None = None,
-            errors: list[dict] | None = None, fallbacks: int | None = None, last: list[dict] | None = None,
-            states: list[dict] | None = None, wall_s: float = 0.0) -> EpisodeRecord:
-    """The one constructor of an episode record (``return`` is a keyword in Python, hence ``total_return``).
+    @property
+    def env_steps(self) -> int | None:
+        """Env steps the episode took (one per decision)."""
+        return self.ticks
 
-    An episode the sandbox killed or that crashed is an episode too: ``stopped``
-    says why, and what could not be measured is None.
-    """
-    if stopped is not None:
-        stopped = {"kind": stopped["kind"], "message": sandbox.bound(str(stopped["message"]))}
-    return {"seed": seed, "score": score, "return": total_return, "ticks": ticks, "env_steps": ticks,
-            "terminated": bool(terminated), "truncated": bool(truncated), "won": bool(won), "lost": bool(lost),
-            "end": end, "errors": errors or [], "fallbacks": fallbacks, "stopped": stopped, "last": last or [],
-            "states": states or [], "wall_s": wall_s}
+    @classmethod
+    def stopped_before_play(cls, seed: int | None, kind: str, message: str, wall_s: float = 0.0) -> "Episode":
+        return cls(seed=seed, stopped={"kind": kind, "message": message}, wall_s=wall_s)
+
+    def to_dict(self) -> dict:
+        return {"seed": self.seed, "score": self.score, "return": self.total_return, "ticks": self.ticks,
+                "env_steps": self.ticks, "terminated": self.terminated, "truncated": self.truncated,
+                "won": self.won, "lost": self.lost, "end": self.end, "errors": self.errors,
+                "fallbacks": self.fallbacks, "stopped": self.stopped, "last": self.last, "states": self.states,
+                "wall_s": self.wall_s}
+
+    @classmethod
+    def from_dict(cls, d: dict) -> "Episode":
+        return cls(seed=d["seed"], score=d["score"], total_return=d["return"], ticks=d["ticks"],
+                   terminated=d["terminated"], truncated=d["truncated"], won=d["won"], lost=d["lost"],
+                   end=d["end"], errors=d["errors"], fallbacks=d["fallbacks"], stopped=d["stopped"],
+                   last=d["last"], states=d.get("states", []), wall_s=d["wall_s"])
 
 
 def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallback: str,
                  keep_last: int = LAST_TRANSITIONS, keep_states: int = 0,
-                 before_decision: Callable[[int, dict], bool] | None = None) -> EpisodeRecord:
-    """Play one episode in this process and return its JSON-able record: c2c's one discrete episode loop.
+                 before_decision: Callable[[int, dict], bool] | None = None) -> Episode:
+    """Play one episode in this process and return its :class:`Episode`: c2c's one discrete episode loop.
 
     Runs inside a contained child (:func:`play_contained`), where the sandbox's
     watchdog ends a decision that runs longer than ``Limits.decision_s``.
@@ -184,7 +205,7 @@ def play_episode(policy: Callable[[dict], Any], env, *, seed: int | None, fallba
     # The env's own score where it reports one (under the reference conventions, Pong's state
     # holds own points only, its score is own minus the opponent's).
     score = info["score"] if "score" in info else _score(state)
-    return episode(seed=seed, score=score, total_return=total_reward, ticks=ticks, terminated=terminated,
+    return Episode(seed=seed, score=score, total_return=total_reward, ticks=ticks, terminated=terminated,
                    truncated=truncated, won=state.get("won", False), lost=state.get("lost", False),
                    end=info.get("end"), errors=errors.to_list(), fallbacks=fallbacks, stopped=stopped,
                    last=list(last), states=visited, wall_s=wall)
@@ -224,19 +245,21 @@ def _score(state: dict) -> float:
 
 
 
-def _play_in_child(program_source: str, env, seed, fallback, keep_last, keep_states):
+def _play_in_child(program_source: str, env, seed, fallback, keep_last, keep_states) -> dict:
+    """Runs in the contained child; the episode crosses back as JSON (:meth:`Episode.to_dict`)."""
     from c2c import program
     try:
         policy = program.load(program_source, "policy", extras=program.policy_extras(env))
     except program.ProgramError as e:
-        return episode(seed=seed, stopped={"kind": "error", "message": f"ProgramError: {e}"})
-    return play_episode(policy, env, seed=seed, fallback=fallback, keep_last=keep_last, keep_states=keep_states)
+        return Episode.stopped_before_play(seed, "error", f"ProgramError: {e}").to_dict()
+    return play_episode(policy, env, seed=seed, fallback=fallback, keep_last=keep_last,
+                        keep_states=keep_states).to_dict()
 
 
 def play_contained(program_source: str, env_factory: Callable[[], Any], *, seed: int | None,
                    fallback: str, limits: sandbox.Limits = sandbox.Limits(),
-                   keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> EpisodeRecord:
-    """Play one episode of ``program_source`` in a fresh contained child; always returns a record.
+                   keep_last: int = LAST_TRANSITIONS, keep_states: int = 0) -> Episode:
+    """Play one episode of ``program_source`` in a fresh contained child; always returns an :class:`Episode`.
 
     ``env_factory`` is called here; the child plays a copy of the env (the fork
     copies it), so the caller's env is untouched and can serve the next episode.
@@ -247,5 +270,5 @@ def play_contained(program_source: str, env_factory: Callable[[], Any], *, seed:
     outcome = sandbox.run(_play_in_child, program_source, env, seed, fallback, keep_last, keep_states,
                           limits=limits)
     if outcome.ok:
-        return outcome.value
-    return episode(seed=seed, stopped={"kind": outcome.status, "message": outcome.error}, wall_s=outcome.elapsed_s)
+        return Episode.from_dict(outcome.value)
+    return Episode.stopped_before_play(seed, outcome.status, outcome.error, outcome.elapsed_s)

@@ -224,7 +224,7 @@ def test_a_patched_class_never_reaches_the_next_program():
     limits = sandbox.Limits(time_s=10)
     play_contained(patch, TinyEnv, seed=0, fallback="noop", limits=limits)
     rec = play_contained(honest, TinyEnv, seed=0, fallback="noop", limits=limits)
-    assert rec["last"][-1]["action"] == "right"
+    assert rec.last[-1]["action"] == "right"
     assert objects({"ball": [[1, 2]]}).get("ball") is not None        # the host's class is untouched
 
 

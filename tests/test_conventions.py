@@ -244,19 +244,19 @@ def policy(state):
 '''
 
 
-def _episode(source: str, conventions: str, cap: int = 40) -> dict:
+def _episode(source: str, conventions: str, cap: int = 40):
     env = make("pong", conventions=conventions, max_decisions=cap)
     return play_contained(source, lambda: env, seed=42, fallback="noop", limits=sandbox.Limits(time_s=60))
 
 
 def test_the_reference_calls_the_policy_once_before_the_episode():
     c2c_ep, ref_ep = _episode(FIRST_CALL_RAISES, "c2c"), _episode(FIRST_CALL_RAISES, "reference")
-    assert c2c_ep["fallbacks"] == 1 and c2c_ep["errors"][0]["first_tick"] == 0
-    assert ref_ep["fallbacks"] == 0 and ref_ep["errors"] == []     # the probe's failure is discarded
-    assert ref_ep["ticks"] == c2c_ep["ticks"] == 40
+    assert c2c_ep.fallbacks == 1 and c2c_ep.errors[0]["first_tick"] == 0
+    assert ref_ep.fallbacks == 0 and ref_ep.errors == []     # the probe's failure is discarded
+    assert ref_ep.ticks == c2c_ep.ticks == 40
 
 
 def test_programs_find_the_object_api_of_the_conventions():
     c2c_ep, ref_ep = _episode(READS_THE_API, "c2c"), _episode(READS_THE_API, "reference")
-    assert {r["action"] for r in ref_ep["last"]} == {"up"}
-    assert {r["action"] for r in c2c_ep["last"]} == {"down"}
+    assert {r["action"] for r in ref_ep.last} == {"up"}
+    assert {r["action"] for r in c2c_ep.last} == {"down"}

@@ -1,6 +1,8 @@
 """The discrete revision loop with deterministic scripted replies."""
 from __future__ import annotations
 
+import json
+
 import pytest
 
 from c2c.discrete import Config, Revision, build_prompt, champion_key
@@ -109,10 +111,12 @@ def test_env_steps_before_champion(tmp_path):
 
 
 def test_champion_key_orders_score_then_ticks_then_fewer_fallbacks():
-    a = {"score": 3, "ticks": 10, "fallbacks": 0}
-    assert champion_key(a) > champion_key({"score": 2, "ticks": 99, "fallbacks": 0})
-    assert champion_key(a) > champion_key({"score": 3, "ticks": 9, "fallbacks": 0})
-    assert champion_key(a) > champion_key({"score": 3, "ticks": 10, "fallbacks": 1})
+    from c2c.rollout import Episode
+    a = Episode(seed=0, score=3, ticks=10, fallbacks=0)
+    assert champion_key(a) > champion_key(Episode(seed=0, score=2, ticks=99, fallbacks=0))
+    assert champion_key(a) > champion_key(Episode(seed=0, score=3, ticks=9, fallbacks=0))
+    assert champion_key(a) > champion_key(Episode(seed=0, score=3, ticks=10, fallbacks=1))
+    assert champion_key(a) > champion_key(Episode.stopped_before_play(0, "killed", "time limit"))
 
 
 def test_resume_repeats_no_work(tmp_path):
@@ -177,3 +181,15 @@ def test_every_shipped_run_rebuilds_its_first_request_and_has_every_cassette(run
     store = CassetteStore()
     assert all(store.path(e["key"]).is_file() for e in rec["exchanges"])
     assert rec["status"] == "complete" and len(rec["exchanges"]) == len(rec.episodes) == config.episodes
+
+
+def test_an_episode_round_trips_through_its_json_form():
+    from c2c.rollout import Episode
+    ep = Episode(seed=3, score=2, total_return=2.5, ticks=7, truncated=1, end="cap", fallbacks=1,
+                 errors=[{"kind": "exception", "first_tick": 0, "count": 1, "message": "boom"}],
+                 last=[{"tick": 6, "action": "noop"}])
+    d = ep.to_dict()
+    assert d["return"] == 2.5 and d["env_steps"] == 7 and d["truncated"] is True
+    assert Episode.from_dict(json.loads(json.dumps(d))) == ep
+    killed = Episode.stopped_before_play(3, "killed", "x" * 100_000)
+    assert killed.ticks is None and killed.env_steps is None and len(killed.stopped["message"]) < 2_000

@@ -91,8 +91,9 @@ def test_game_facts_live_on_the_env_spec():
 def test_feedback_tells_the_end_in_the_games_own_words():
     from c2c.envs import spec
     from c2c.feedback import episode_feedback
-    ep = {"score": 3, "return": 3.0, "ticks": 40, "end": "pipe", "terminated": True, "lost": True,
-          "errors": [], "fallbacks": 0, "last": []}
+    from c2c.rollout import Episode
+    ep = Episode(seed=None, score=3, total_return=3.0, ticks=40, end="pipe", terminated=True, lost=True,
+                 fallbacks=0)
     flappy = spec("flappy").facts
     first = episode_feedback(ep, number=1, champion=None, player="bird", end_words=flappy.end_words)
     assert "40 ticks, ended when the bird hit a pipe." in first

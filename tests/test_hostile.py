@@ -119,7 +119,7 @@ def test_escape_is_rejected_before_running(name, tmp_path, monkeypatch):
     assert reason in str(e.value)
     assert "line " in str(e.value)                      # it says where
     rec = play_contained(source, TinyEnv, seed=0, fallback="noop", limits=FAST)
-    assert rec["stopped"]["kind"] == "error" and "ProgramError" in rec["stopped"]["message"]
+    assert rec.stopped["kind"] == "error" and "ProgramError" in rec.stopped["message"]
     assert list(tmp_path.iterdir()) == []               # nothing written
 
 
@@ -127,60 +127,60 @@ def test_escape_is_rejected_before_running(name, tmp_path, monkeypatch):
 RUNTIME = {
     # name: (source, stopped kind or None, check(record) -> bool)
     "infinite_loop": ("def policy(s):\n    while True:\n        pass\n", "slow",
-                      lambda r: r["ticks"] == 0),
+                      lambda r: r.ticks == 0),
     "swallows_timeout": ("def policy(s):\n    while True:\n        try:\n            while True:\n                pass\n"
-                         "        except:\n            pass\n", "killed", lambda r: r["ticks"] is None),
+                         "        except:\n            pass\n", "killed", lambda r: r.ticks is None),
     "huge_pow": ("def policy(s):\n    return str(7 ** (10 ** 10))\n", None, None),
     "recursion_bomb": ("def f(n):\n    return f(n + 1)\ndef policy(s):\n    return f(0)\n", None,
-                       lambda r: r["ticks"] == 50 and r["fallbacks"] == 50
-                       and r["errors"][0]["message"].startswith("RecursionError")),
+                       lambda r: r.ticks == 50 and r.fallbacks == 50
+                       and r.errors[0]["message"].startswith("RecursionError")),
     "memory_bomb": ("def policy(s):\n    hoard = []\n    while True:\n        hoard.append([0] * 1000000)\n",
-                    "memory", lambda r: r["ticks"] == 0),
-    "memory_one_shot": ("def policy(s):\n    return 'noop' * (10 ** 11)\n", "memory", lambda r: r["ticks"] == 0),
+                    "memory", lambda r: r.ticks == 0),
+    "memory_one_shot": ("def policy(s):\n    return 'noop' * (10 ** 11)\n", "memory", lambda r: r.ticks == 0),
     "raises": ("def policy(s):\n    raise ValueError('no idea what to do')\n", None,
-               lambda r: r["fallbacks"] == 50 and r["errors"] == [
+               lambda r: r.fallbacks == 50 and r.errors == [
                    {"kind": "exception", "message": "ValueError: no idea what to do", "first_tick": 0, "count": 50}]),
     "returns_int": ("def policy(s):\n    return 3\n", None,
-                    lambda r: r["fallbacks"] == 50 and "returned 3 (int)" in r["errors"][0]["message"]),
+                    lambda r: r.fallbacks == 50 and "returned 3 (int)" in r.errors[0]["message"]),
     "returns_none": ("def policy(s):\n    pass\n", None,
-                     lambda r: r["fallbacks"] == 50 and "returned None" in r["errors"][0]["message"]),
+                     lambda r: r.fallbacks == 50 and "returned None" in r.errors[0]["message"]),
     "returns_nan": ("def policy(s):\n    return float('nan')\n", None,
-                    lambda r: r["fallbacks"] == 50 and "nan (float)" in r["errors"][0]["message"]),
+                    lambda r: r.fallbacks == 50 and "nan (float)" in r.errors[0]["message"]),
     "returns_list": ("def policy(s):\n    return ['up']\n", None,
-                     lambda r: r["fallbacks"] == 50 and "(list)" in r["errors"][0]["message"]),
+                     lambda r: r.fallbacks == 50 and "(list)" in r.errors[0]["message"]),
     "invalid_name": ("def policy(s):\n    return 'jump'\n", None,
-                     lambda r: r["fallbacks"] == 50 and "'jump'" in r["errors"][0]["message"]
-                     and "noop, left, right" in r["errors"][0]["message"]),
+                     lambda r: r.fallbacks == 50 and "'jump'" in r.errors[0]["message"]
+                     and "noop, left, right" in r.errors[0]["message"]),
     "sometimes_crashes": ("def policy(s):\n    if s['ball'][0][0] % 2 == 0:\n        return {}['missing']\n    return 'right'\n",
-                          None, lambda r: 0 < r["fallbacks"] < 50 and r["errors"][0]["kind"] == "exception"),
+                          None, lambda r: 0 < r.fallbacks < 50 and r.errors[0]["kind"] == "exception"),
     "mutates_state": ("def policy(s):\n    s['ball'][0][0] = -999\n    s.clear()\n    return 'noop'\n", None,
-                      lambda r: r["fallbacks"] == 0 and all(row["state"]["ball"][0][0] != -999 for row in r["last"])),
+                      lambda r: r.fallbacks == 0 and all(row["state"]["ball"][0][0] != -999 for row in r.last)),
     "module_side_effects": ("import math\nmath.pi = 3.0\nCOUNT = [0]\ndef policy(s):\n    COUNT[0] += 1\n"
-                            "    math.sqrt = None\n    return 'noop'\n", None, lambda r: r["fallbacks"] == 0),
+                            "    math.sqrt = None\n    return 'noop'\n", None, lambda r: r.fallbacks == 0),
     "slow_policy": ("def policy(s):\n    x = 0\n    for i in range(3000000):\n        x += i\n    return 'noop'\n",
-                    "timeout", lambda r: 0 <= r["ticks"] < 50),
+                    "timeout", lambda r: 0 <= r.ticks < 50),
     # huge and many error messages stay bounded
     "huge_message": ("def policy(s):\n    raise ValueError('x' * 10 ** 7)\n", None,
-                     lambda r: r["fallbacks"] == 50 and len(r["errors"]) == 1
-                     and len(r["errors"][0]["message"]) < 1_000 and "characters cut" in r["errors"][0]["message"]),
+                     lambda r: r.fallbacks == 50 and len(r.errors) == 1
+                     and len(r.errors[0]["message"]) < 1_000 and "characters cut" in r.errors[0]["message"]),
     "huge_tuple_message": ("def policy(s):\n    raise ValueError(*range(10 ** 5))\n", None,
-                           lambda r: len(r["errors"][0]["message"]) < 1_000),
+                           lambda r: len(r.errors[0]["message"]) < 1_000),
     "many_messages": ("T = [0]\ndef policy(s):\n    T[0] += 1\n    raise ValueError('call ' + str(T[0]))\n", None,
-                      lambda r: len(r["errors"]) == 6 and r["errors"][-1]["kind"] == "more"
-                      and r["errors"][-1]["count"] == 45 and "45 other" in r["errors"][-1]["message"]),
+                      lambda r: len(r.errors) == 6 and r.errors[-1]["kind"] == "more"
+                      and r.errors[-1]["count"] == 45 and "45 other" in r.errors[-1]["message"]),
     "huge_return": ("def policy(s):\n    return 'x' * 10 ** 7\n", None,
-                    lambda r: r["fallbacks"] == 50 and len(r["errors"][0]["message"]) < 1_000),
+                    lambda r: r.fallbacks == 50 and len(r.errors[0]["message"]) < 1_000),
     # a decision that never returns ends the episode at the per-decision watchdog
     "stuck_decision": ("def policy(s):\n    if s['player'][0][0] < 50:\n        while True:\n            pass\n"
-                       "    return 'left'\n", "slow", lambda r: r["ticks"] == 1 and "decision" in r["stopped"]["message"]),
+                       "    return 'left'\n", "slow", lambda r: r.ticks == 1 and "decision" in r.stopped["message"]),
     # class patching lasts only as long as the program's own child
     "patches_object_api": ("def policy(s):\n    o = objects(s)\n    type(o).get = lambda self, k: None\n    return 'noop'\n",
-                           None, lambda r: r["fallbacks"] == 0),
+                           None, lambda r: r.fallbacks == 0),
     "patches_env_state": ("def policy(s):\n    s['score'][0] = 10 ** 9\n    return 'noop'\n", None,
-                          lambda r: r["score"] < 10 ** 9),
+                          lambda r: r.score < 10 ** 9),
     "module_recursion_probe": ("def depth(n):\n    try:\n        return depth(n + 1)\n    except RecursionError:\n        return n\n"
                                "D = depth(0)\nwhile D < 1500:\n    pass\ndef policy(s):\n    return 'noop'\n",
-                               None, lambda r: r["fallbacks"] == 0),
+                               None, lambda r: r.fallbacks == 0),
 }
 
 
@@ -198,17 +198,17 @@ def test_runtime_misbehaviour_is_contained(name, tmp_path, monkeypatch):
     modules_before = set(sys.modules)
     source, kind, ok = RUNTIME[name]
     rec = play_contained(source, TinyEnv, seed=3, fallback="noop", limits=FAST)
-    assert rec["wall_s"] < FAST.time_s + FAST.grace_s + 2      # bounded time
+    assert rec.wall_s < FAST.time_s + FAST.grace_s + 2      # bounded time
     if kind is None and ok is None:                     # either stopped or errored: just contained
-        assert rec["stopped"] is not None
+        assert rec.stopped is not None
     elif kind is None:
-        assert rec["stopped"] is None, rec["stopped"]
-        assert rec["ticks"] == 50
+        assert rec.stopped is None, rec.stopped
+        assert rec.ticks == 50
     else:
-        assert rec["stopped"]["kind"] == kind, rec["stopped"]
-        assert rec["stopped"]["message"]                # explained
+        assert rec.stopped["kind"] == kind, rec.stopped
+        assert rec.stopped["message"]                # explained
     if ok is not None:
-        assert ok(rec), {k: rec[k] for k in ("ticks", "fallbacks", "errors", "stopped")}
+        assert ok(rec), {k: getattr(rec, k) for k in ("ticks", "fallbacks", "errors", "stopped")}
     # nothing left behind: no files, parent's math intact, no new modules, no zombie children
     assert list(tmp_path.iterdir()) == []
     assert math.pi == 3.141592653589793 and callable(math.sqrt)
@@ -238,5 +238,5 @@ def test_the_run_goes_on_after_every_hostile_program():
     good = "def policy(s):\n    o = objects(s)\n    b, p = o.get('ball'), o.get('player')\n" \
            "    return 'right' if b.x > p.x + 1 else ('left' if b.x < p.x - 1 else 'noop')\n"
     rec = play_contained(good, TinyEnv, seed=1, fallback="noop", limits=FAST)
-    assert rec["stopped"] is None and rec["fallbacks"] == 0 and rec["score"] > 25
+    assert rec.stopped is None and rec.fallbacks == 0 and rec.score > 25
     assert len(RUNTIME) + len(REJECTED) + len(PARSER_BOMBS) >= 60

@@ -117,7 +117,7 @@ def test_survival_matches_the_env_and_the_rollout_runner():
     src = flappy_champion()
     r = refit.survival(src, "narrow", SMALL_CAP)
     env = make("flappy", variant="narrow", max_ticks=SMALL_CAP)
-    ep = sandbox.run(lambda: play_episode(program.load(src), env, seed=None, fallback="noop")).value
+    ep = sandbox.run(lambda: play_episode(program.load(src), env, seed=None, fallback="noop").to_dict()).value
     assert (r["ticks"], r["end"], r["error"]) == (ep["ticks"], ep["end"], None)
     assert r["ticks"] < SMALL_CAP and r["end"] == "pipe"
 
@@ -210,7 +210,7 @@ def test_episode_score_is_the_score_of_the_discrete_runners_episode():
     got = objective(src)
     ep = play_contained(src, lambda: make("flappy", max_ticks=600), seed=42, fallback="noop",
                         limits=sandbox.Limits.for_cap(600))
-    assert got["value"] == ep["score"] and got["env_steps"] == ep["ticks"] and got["error"] is None
+    assert got["value"] == ep.score and got["env_steps"] == ep.ticks and got["error"] is None
     broken = objective("def policy(state):\n    while True:\n        pass\n")
     assert broken["value"] == float("-inf") and broken["error"]
     r = refit.coordinate(src, objective, executor=SerialExecutor(), passes=1)

@@ -103,7 +103,7 @@ def cmd_eval(args) -> int:
     print(f"{'seed':>6} {'score':>8} {'ticks':>7} {'fallbacks':>9}  end")
     for seed in args.seeds:
         ep = play_contained(source, lambda: env, seed=seed, fallback=fallback, limits=limits)
-        end = (ep["stopped"] or {}).get("message") or ("cap" if ep["truncated"] else "won" if ep["won"] else
-                                                        "lost" if ep["lost"] else "ended")
-        print(f"{seed:>6} {ep['score']!s:>8} {ep['ticks']!s:>7} {ep['fallbacks']!s:>9}  {end}")
+        end = (ep.stopped or {}).get("message") or ("cap" if ep.truncated else "won" if ep.won else
+                                                     "lost" if ep.lost else "ended")
+        print(f"{seed:>6} {ep.score!s:>8} {ep.ticks!s:>7} {ep.fallbacks!s:>9}  {end}")
     return 0

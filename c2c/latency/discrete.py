@@ -30,10 +30,10 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
     limits = sandbox.Limits.for_cap(episode_cap(env))
     ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits,
                         keep_states=states)
-    if ep["stopped"]:
-        raise RuntimeError(f"{rec.path}: the champion's episode was stopped: {ep['stopped']['message']}")
-    return {"game": p["game"], "run": str(rec.path), "source": source, "states": ep["states"],
-            "score": ep["score"], "ticks": ep["ticks"], "conventions": p["env_options"].get("conventions", "c2c")}
+    if ep.stopped:
+        raise RuntimeError(f"{rec.path}: the champion's episode was stopped: {ep.stopped['message']}")
+    return {"game": p["game"], "run": str(rec.path), "source": source, "states": ep.states,
+            "score": ep.score, "ticks": ep.ticks, "conventions": p["env_options"].get("conventions", "c2c")}
 
 
 def time_discrete_champion(run: str | Path, states: int = DEFAULT_STATES,
