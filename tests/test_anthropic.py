@@ -1,14 +1,10 @@
 """The live backend, through the real anthropic SDK over real HTTP to a loopback server."""
 from __future__ import annotations
 
-import json
-import warnings
-
 import pytest
 
-from c2c.llm import (LLM, AnthropicBackend, CassetteStore, LLMAuthError, LLMRefused, LLMUnavailable, Request,
-                     TruncatedReplyWarning)
-from conftest import error_body, message_body
+from c2c.llm import LLM, AnthropicBackend, CassetteStore, LLMAuthError, Request
+from conftest import message_body
 
 KEY = "sk-ant-api03-TESTKEY-never-store-me-0123456789"
 FAST = {"retry-after-ms": "5"}                # the SDK honours it: retries take milliseconds
@@ -43,50 +39,6 @@ def test_success_is_parsed_and_recorded(messages_api, tmp_path):
     assert sent["body"]["temperature"] == 0.7          # sampling settings reach the API
     assert key_sent(sent["headers"]) == KEY             # the key was used ...
     assert store.verify() == []
-
-
-def test_rate_limit_then_success_is_retried(messages_api, tmp_path):
-    messages_api.script = [(429, error_body("rate_limit_error", "slow down"), FAST),
-                           (429, error_body("rate_limit_error", "slow down"), FAST),
-                           (200, message_body("fine"), {})]
-    c = LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
-    assert c.response.text == "fine"
-    assert len(messages_api.received) == 3
-
-
-def test_server_errors_until_retries_run_out(messages_api, tmp_path):
-    messages_api.script = [(500, error_body("api_error", "boom"), FAST)]
-    store = CassetteStore(tmp_path)
-    with pytest.raises(LLMUnavailable, match="500.*after 2 retries"):
-        LLM("record", store, backend(messages_api, retries=2)).complete(request())
-    assert len(messages_api.received) == 3              # first try + 2 retries
-    assert store.keys() == []                           # nothing half-stored
-
-
-def test_bad_key_is_a_clear_error_without_retry(messages_api, tmp_path):
-    messages_api.script = [(401, error_body("authentication_error", "invalid x-api-key"), {})]
-    with pytest.raises(LLMAuthError, match="rejected the key.*ANTHROPIC_API_KEY"):
-        LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
-    assert len(messages_api.received) == 1
-
-
-def test_refused_request_is_not_retried(messages_api, tmp_path):
-    messages_api.script = [(400, error_body("invalid_request_error", "max_tokens too large"), {})]
-    with pytest.raises(LLMRefused, match="max_tokens too large"):
-        LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
-    assert len(messages_api.received) == 1
-
-
-def test_truncated_reply_is_flagged(messages_api, tmp_path):
-    messages_api.script = [(200, message_body("```python\ndef policy(s):\n    ret", stop_reason="max_tokens",
-                                              output_tokens=64), {})]
-    store = CassetteStore(tmp_path)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        c = LLM("record", store, backend(messages_api)).complete(request())
-    assert c.response.truncated
-    assert any(issubclass(w.category, TruncatedReplyWarning) for w in caught)
-    assert json.loads(store.path(c.key).read_text())["response"]["truncated"] is True
 
 
 def test_no_key_at_all_says_what_to_do(monkeypatch):

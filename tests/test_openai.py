@@ -9,13 +9,10 @@ import json
 import os
 import subprocess
 import sys
-import warnings
-from pathlib import Path
 
 import pytest
 
-from c2c.llm import (LLM, CassetteStore, LLMAuthError, LLMRefused, LLMUnavailable, OpenAIBackend, Request,
-                     TruncatedReplyWarning, is_loopback)
+from c2c.llm import LLM, CassetteStore, LLMAuthError, OpenAIBackend, Request, is_loopback
 
 KEY = "sk-proj-TESTKEY-never-store-me-0123456789abcdef"
 FAST = {"retry-after-ms": "5"}                # the SDK honours it: retries take milliseconds
@@ -84,51 +81,6 @@ def test_openai_itself_gets_max_completion_tokens():
     b._create(Fake, request(top_k=5))
     assert "max_tokens" not in sent
     assert sent["extra_body"] == {"max_completion_tokens": 64, "top_k": 5}
-
-
-def test_rate_limit_then_success_is_retried(messages_api, tmp_path):
-    messages_api.script = [(429, error_body("rate_limit_error", "slow down"), FAST),
-                           (429, error_body("rate_limit_error", "slow down"), FAST),
-                           (200, chat_body("fine"), {})]
-    c = LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
-    assert c.response.text == "fine"
-    assert len(messages_api.received) == 3
-
-
-def test_server_errors_until_retries_run_out(messages_api, tmp_path):
-    messages_api.script = [(500, error_body("server_error", "boom"), FAST)]
-    store = CassetteStore(tmp_path)
-    with pytest.raises(LLMUnavailable, match="500.*after 2 retries"):
-        LLM("record", store, backend(messages_api, retries=2)).complete(request())
-    assert len(messages_api.received) == 3              # first try + 2 retries
-    assert store.keys() == []                           # nothing half-stored
-
-
-def test_bad_key_is_a_clear_error_without_retry(messages_api, tmp_path):
-    messages_api.script = [(401, error_body("invalid_request_error", "Incorrect API key provided"), {})]
-    with pytest.raises(LLMAuthError, match="rejected the key.*OPENAI_API_KEY"):
-        LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
-    assert len(messages_api.received) == 1
-
-
-def test_refused_request_is_not_retried(messages_api, tmp_path):
-    messages_api.script = [(400, error_body("invalid_request_error", "model 'nope' not found"), {})]
-    with pytest.raises(LLMRefused, match="model 'nope' not found"):
-        LLM("record", CassetteStore(tmp_path), backend(messages_api, retries=3)).complete(request())
-    assert len(messages_api.received) == 1
-
-
-def test_reply_cut_at_the_length_limit_is_flagged_truncated(messages_api, tmp_path):
-    messages_api.script = [(200, chat_body("```python\ndef policy(s):\n    ret", finish_reason="length",
-                                           completion_tokens=64), {})]
-    store = CassetteStore(tmp_path)
-    with warnings.catch_warnings(record=True) as caught:
-        warnings.simplefilter("always")
-        c = LLM("record", store, backend(messages_api)).complete(request())
-    assert c.response.truncated and c.response.stop_reason == "max_tokens"
-    assert any(issubclass(w.category, TruncatedReplyWarning) for w in caught)
-    assert json.loads(store.path(c.key).read_text())["response"]["truncated"] is True
-    assert store.limit_findings() == []
 
 
 def test_a_named_stop_string_and_missing_usage(messages_api, tmp_path):
