@@ -546,3 +546,10 @@ def test_eval_fit_refuses_a_champion_that_reads_absent_names(tmp_path, capsys):
     code = continuous_cli.run_eval_cli(_cli(continuous_cli.add_eval_arguments, [str(path), "--executor", "serial"]))
     err = capsys.readouterr().err
     assert code == 2 and "does not have: 'slider', 'hinge'" in err and "cart_x, pole_angle" in err
+
+
+def test_terms_are_checked_finite_even_where_a_cheap_check_overflows():
+    from c2c.continuous.checks import _as_terms
+    assert list(_as_terms([1e200, -1e200, 1.0], 3)) == [1e200, -1e200, 1.0]     # x . x overflows: still finite
+    assert _as_terms([1.0, float("nan"), float("-inf")], 3) == "terms returned non-finite values at positions [1, 2]"
+    assert _as_terms([[1.0, 2.0]], 2).startswith("terms returned list (shape (1, 2))")

@@ -108,7 +108,9 @@ def _as_terms(out: Any, m: int) -> np.ndarray | str:
         return f"terms returned {type(out).__name__} (shape {x.shape}), not a list of {m} floats"
     if len(x) != m:
         return f"terms returned {len(x)} values, expected {m}"
-    if not np.isfinite(x).all():
+    # x . x is finite only if every value is (one BLAS call, a quarter of np.isfinite(x).all());
+    # when it is not (a non-finite value, or an overflow of large ones) each value is looked at
+    if not math.isfinite(x.dot(x)) and not np.isfinite(x).all():
         bad = [i for i in range(m) if not math.isfinite(x[i])]
         return f"terms returned non-finite values at positions {bad}"
     return x
