@@ -1,4 +1,4 @@
-"""Finding the stored champions: recorded discrete runs, and continuous champion files.
+"""Finding the stored champions (recorded discrete runs, continuous champion files), and playing one again.
 
 Shared by ``c2c results`` and ``c2c latency`` (and the notebooks), which read the
 same fixtures. Defaults come from :func:`c2c.paths.fixtures`.
@@ -24,6 +24,27 @@ def discrete_runs(root: Path | None = None) -> list[Path]:
         if rec["kind"] == "discrete" and rec["champion"]:
             out.append(path)
     return out
+
+
+def play_discrete_champion(rec, keep_states: int = 0):
+    """One episode of a recorded run's champion, played again in the sandbox with the run's protocol.
+
+    ``rec`` is a :class:`c2c.runs.RunRecord` (or a path to one). The episode uses the
+    run's game, env options, reset seed and fallback, and the time limits of the
+    env's episode cap, so it replays the champion's recorded episode. Returns the
+    :class:`c2c.rollout.Episode` (``keep_states`` > 0 also keeps that many visited states).
+    """
+    from c2c import sandbox
+    from c2c.discrete import episode_cap
+    from c2c.envs import make
+    from c2c.rollout import play_contained
+    from c2c.runs import RunRecord
+    rec = rec if isinstance(rec, RunRecord) else RunRecord.load(rec)
+    p = rec["protocol"]
+    source = rec.programs[rec["champion"]["program"]]["source"]
+    env = make(p["game"], **p["env_options"])
+    return play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"],
+                          limits=sandbox.Limits.for_cap(episode_cap(env)), keep_states=keep_states)
 
 
 def continuous_champions(root: Path | None = None, runs: Path | None = None) -> list[Path]:

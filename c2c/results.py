@@ -136,16 +136,9 @@ def _answered(counts: dict) -> str:
 
 
 def replay_champion(rec) -> dict:
-    """One episode of the run's champion, played again in the sandbox with the run's protocol."""
-    from c2c import sandbox
-    from c2c.discrete import episode_cap
-    from c2c.envs import make
-    from c2c.rollout import play_contained
-    p = rec["protocol"]
-    source = rec.programs[rec["champion"]["program"]]["source"]
-    env = make(p["game"], **p["env_options"])
-    limits = sandbox.Limits.for_cap(episode_cap(env))
-    ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits)
+    """One episode of the run's champion, played again (:func:`c2c.champions.play_discrete_champion`)."""
+    from c2c.champions import play_discrete_champion
+    ep = play_discrete_champion(rec)
     return {"score": ep.score, "ticks": ep.ticks, "fallbacks": ep.fallbacks,
             "stopped": (ep.stopped or {}).get("message")}
 

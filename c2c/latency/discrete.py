@@ -18,18 +18,12 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
     The episode uses the run's own protocol (game, env options, reset seed,
     fallback), so it replays the champion's recorded episode.
     """
-    from c2c import sandbox
-    from c2c.discrete import episode_cap
-    from c2c.envs import make
-    from c2c.rollout import play_contained
+    from c2c.champions import play_discrete_champion
     from c2c.runs import RunRecord
     rec = RunRecord.load(run)
     p = rec["protocol"]
     source = rec.programs[rec["champion"]["program"]]["source"]
-    env = make(p["game"], **p["env_options"])
-    limits = sandbox.Limits.for_cap(episode_cap(env))
-    ep = play_contained(source, lambda: env, seed=p["seed"], fallback=p["fallback"], limits=limits,
-                        keep_states=states)
+    ep = play_discrete_champion(rec, keep_states=states)
     if ep.stopped:
         raise RuntimeError(f"{rec.path}: the champion's episode was stopped: {ep.stopped['message']}")
     return {"game": p["game"], "run": str(rec.path), "source": source, "states": ep.states,
