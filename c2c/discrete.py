@@ -61,6 +61,30 @@ class Config:
         return dataclasses.asdict(self)
 
 
+@dataclass(frozen=True)
+class Champion:
+    """The best episode of a run so far and what it cost: the run record's ``champion``.
+
+    ``episode`` and ``program`` are indexes into the record; ``calls`` the LLM calls up
+    to and including the one that wrote the program; ``env_steps_before`` the env
+    steps of the episodes before it. ``played`` is the episode itself (kept in
+    memory, for comparisons; not stored).
+    """
+
+    episode: int
+    program: int
+    score: float | None
+    ticks: int | None
+    fallbacks: int | None
+    calls: int
+    env_steps_before: int
+    played: Episode = field(compare=False, repr=False)
+
+    def to_dict(self) -> dict:
+        return {"episode": self.episode, "program": self.program, "score": self.score, "ticks": self.ticks,
+                "fallbacks": self.fallbacks, "calls": self.calls, "env_steps_before": self.env_steps_before}
+
+
 def champion_key(ep: Episode) -> tuple:
     """Higher is better: score, then ticks survived, then fewer fallback actions."""
     return (ep.score if ep.score is not None else float("-inf"), ep.ticks or 0, -(ep.fallbacks or 0))
@@ -155,7 +179,7 @@ class Revision:
         raw_state, _ = self.env.reset(seed=c.seed)
         current = FIRST_PROGRAM.format(fallback=self.facts.fallback)
         current_index = record.add_program(current, exchange=None, digest=None, error=None)
-        champion: dict | None = None
+        champion: Champion | None = None
         transitions: str | None = None
         shown_controller: str | None = None
         bar = tqdm(total=c.episodes, desc=f"{c.game}", unit="episode", disable=not self.progress, leave=False)
@@ -176,8 +200,8 @@ class Revision:
                 t0 = time.perf_counter()
                 ep = self.play(current)
                 record.add_time("env", time.perf_counter() - t0)
-                is_new_best = champion is None or champion_key(ep) > champion_key(champion["episode_record"])
-                text = feedback.episode_feedback(ep, number=number, champion=_public(champion),
+                is_new_best = champion is None or champion_key(ep) > champion_key(champion.played)
+                text = feedback.episode_feedback(ep, number=number, champion=champion and champion.to_dict(),
                                                  player=self.facts.player, ignore=self.facts.ignore_contacts,
                                                  end_words=self.facts.end_words,
                                                  failure=failure)
@@ -190,10 +214,10 @@ class Revision:
                 index = record.add_episode(summary)
                 if is_new_best:
                     steps_before = sum(e["env_steps"] or 0 for e in record.episodes[:index])
-                    champion = {"episode": index, "program": current_index, "score": ep.score,
-                                "ticks": ep.ticks, "fallbacks": ep.fallbacks, "calls": number,
-                                "env_steps_before": steps_before, "episode_record": ep}
-                    record.set_champion(_public(champion))
+                    champion = Champion(episode=index, program=current_index, score=ep.score, ticks=ep.ticks,
+                                        fallbacks=ep.fallbacks, calls=number, env_steps_before=steps_before,
+                                        played=ep)
+                    record.set_champion(champion.to_dict())
                     record.totals["env_steps_before_champion"] = steps_before
                     record.save()
                 bar.update(1)
@@ -216,12 +240,6 @@ class Revision:
 def _digest(source: str) -> str:
     import hashlib
     return hashlib.sha256(source.encode()).hexdigest()[:16]
-
-
-def _public(champion: dict | None) -> dict | None:
-    if champion is None:
-        return None
-    return {k: v for k, v in champion.items() if k != "episode_record"}
 
 
 def episode_table(record) -> str:
