@@ -99,3 +99,11 @@ def test_feedback_tells_the_end_in_the_games_own_words():
     assert "40 ticks, ended when the bird hit a pipe." in first
     generic = episode_feedback(ep, number=1, champion=None, player="bird")
     assert "40 ticks, lost." in generic
+
+
+def test_c2c_envs_shows_each_games_facts(capsys):
+    from c2c import cli
+    assert cli.main(["envs"]) == 0
+    out = capsys.readouterr().out
+    assert "mission (the prompt's): You control the chicken. Get the highest score you can." in out
+    assert out.count("fallback action: noop") == sum(1 for s in specs() if s.facts is not None)

@@ -11,6 +11,9 @@ def cmd_envs(args) -> int:
         print(f"    actions: {', '.join(s.actions)}")
         if s.variants:
             print(f"    variants: {', '.join(s.variants)}")
+        if s.facts is not None:
+            print(f"    mission (the prompt's): {s.facts.mission}")
+            print(f"    fallback action: {s.facts.fallback}; player entity: {s.facts.player}")
         for opt, meaning in s.options.items():
             print(f"    --{opt}: {meaning}")
     return 0
