@@ -18,7 +18,10 @@ Two, stored per game in ``fixtures/baselines/<game>.json`` with the command that
     ten times). Hyperparameters are RL Zoo's Atari PPO settings (8 envs of 128
     steps, 4 epochs, batch 256, learning rate 2.5e-4 and clip 0.1, both decayed
     linearly, entropy 0.01). Needs the ``ppo`` extra
-    (``pip install 'c2c[ppo]'``: torch 2.13.0 and stable-baselines3).
+    (``pip install 'c2c[ppo]'``: torch 2.13.0 and stable-baselines3). The training
+    saves a checkpoint every :data:`CHECKPOINT_EVERY` env steps (under
+    ``$C2C_CHECKPOINTS`` or ``~/.cache/c2c/ppo``); run again, a stopped training
+    continues from it, and the stored result lists where it resumed (``resumed_at``).
 
 Both train and play on the game exactly as c2c's controllers do: the same
 actions, end rule (the first life lost for the life games), cap and reset seed.
@@ -26,6 +29,8 @@ actions, end rule (the first life lost for the life games), cap and reset seed.
 from __future__ import annotations
 
 import json
+import os
+import shutil
 import statistics
 import time
 from pathlib import Path
@@ -44,6 +49,7 @@ SEEDS = tuple(range(10))
 PPO_STEPS = 100_000
 FRAME = 84                       # frames are FRAME x FRAME grayscale
 STACK = 4
+CHECKPOINT_EVERY = 10 * 8 * 128  # env steps between PPO checkpoints: ten rollouts of the 8 envs
 PPO_SETTINGS = {"n_envs": 8, "n_steps": 128, "n_epochs": 4, "batch_size": 256, "learning_rate": 2.5e-4,
                 "clip_range": 0.1, "ent_coef": 0.01, "vf_coef": 0.5, "schedule": "linear"}
 
@@ -134,8 +140,50 @@ def _linear(start: float) -> Callable[[float], float]:
     return lambda progress_remaining: progress_remaining * start
 
 
-def train_ppo(game: str, steps: int = PPO_STEPS, seed: int = 0, log: Callable[[str], None] = print):
-    """A PPO CnnPolicy trained ``steps`` env steps on the game's frames; (model, seconds)."""
+def checkpoint_dir(game: str, steps: int, seed: int) -> Path:
+    """Where an unfinished PPO training of ``game`` keeps its checkpoint (``$C2C_CHECKPOINTS`` or the cache)."""
+    base = os.environ.get("C2C_CHECKPOINTS")
+    if not base:
+        cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        base = os.path.join(cache, "c2c", "ppo")
+    return Path(base) / f"{game}-{steps}-seed{seed}"
+
+
+def _checkpointer(folder: Path, every: int, spent_before: float, started: float, resumed_at: list[int]):
+    """An SB3 callback that saves the model and its training state every ``every`` env steps (atomically)."""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    class Checkpoint(BaseCallback):
+        def __init__(self):
+            super().__init__()
+            self.saved = self.num_timesteps
+
+        def _on_step(self) -> bool:
+            return True
+
+        def _on_rollout_end(self) -> None:
+            if self.num_timesteps - self.saved < every:
+                return
+            folder.mkdir(parents=True, exist_ok=True)
+            self.model.save(folder / "model.tmp.zip")
+            os.replace(folder / "model.tmp.zip", folder / "model.zip")
+            atomic_write_json(folder / "state.json", {
+                "num_timesteps": int(self.num_timesteps), "resumed_at": resumed_at,
+                "train_s": round(spent_before + time.perf_counter() - started, 1)})
+            self.saved = self.num_timesteps
+
+    return Checkpoint()
+
+
+def train_ppo(game: str, steps: int = PPO_STEPS, seed: int = 0, log: Callable[[str], None] = print,
+              checkpoint_every: int = CHECKPOINT_EVERY):
+    """A PPO CnnPolicy trained ``steps`` env steps on the game's frames; (model, seconds, resumed_at).
+
+    Every ``checkpoint_every`` env steps the model is saved under :func:`checkpoint_dir`;
+    a training that was stopped continues from its last checkpoint (``resumed_at``
+    lists the env steps it resumed from; ``seconds`` sums every session's training
+    time), and the checkpoint is removed once the training is done.
+    """
     why = ppo_missing()
     if why:
         raise BaselineError(why)
@@ -146,15 +194,26 @@ def train_ppo(game: str, steps: int = PPO_STEPS, seed: int = 0, log: Callable[[s
     vec = VecFrameStack(DummyVecEnv([lambda: frame_env(game) for _ in range(s["n_envs"])]), STACK,
                         channels_order="first")
     vec.seed(seed)
-    model = PPO("CnnPolicy", vec, n_steps=s["n_steps"], n_epochs=s["n_epochs"], batch_size=s["batch_size"],
-                learning_rate=_linear(s["learning_rate"]), clip_range=_linear(s["clip_range"]),
-                ent_coef=s["ent_coef"], vf_coef=s["vf_coef"], seed=seed, device="cpu", verbose=0)
+    folder = checkpoint_dir(game, steps, seed)
+    state_file = folder / "state.json"
+    spent_before, resumed_at = 0.0, []
+    if state_file.is_file() and (folder / "model.zip").is_file():
+        state = json.loads(state_file.read_text(encoding="utf-8"))
+        model = PPO.load(folder / "model.zip", env=vec, device="cpu")
+        spent_before, resumed_at = float(state["train_s"]), [*state["resumed_at"], int(model.num_timesteps)]
+        log(f"{game}: PPO continues from its checkpoint at {model.num_timesteps:,} env steps ({folder})")
+    else:
+        model = PPO("CnnPolicy", vec, n_steps=s["n_steps"], n_epochs=s["n_epochs"], batch_size=s["batch_size"],
+                    learning_rate=_linear(s["learning_rate"]), clip_range=_linear(s["clip_range"]),
+                    ent_coef=s["ent_coef"], vf_coef=s["vf_coef"], seed=seed, device="cpu", verbose=0)
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps)
-    seconds = time.perf_counter() - t0
+    model.learn(total_timesteps=max(steps - model.num_timesteps, 0), reset_num_timesteps=not resumed_at,
+                callback=_checkpointer(folder, checkpoint_every, spent_before, t0, resumed_at))
+    seconds = spent_before + time.perf_counter() - t0
     log(f"{game}: PPO trained {model.num_timesteps:,} env steps in {seconds:.0f} s")
     vec.close()
-    return model, seconds
+    shutil.rmtree(folder, ignore_errors=True)
+    return model, seconds, resumed_at
 
 
 def evaluate_ppo(model, game: str, seeds: Sequence[int] = SEEDS) -> list[dict]:
@@ -179,7 +238,7 @@ def evaluate_ppo(model, game: str, seeds: Sequence[int] = SEEDS) -> list[dict]:
 
 def ppo_baseline(game: str, steps: int = PPO_STEPS, seeds: Sequence[int] = SEEDS, seed: int = 0,
                  log: Callable[[str], None] = print) -> dict:
-    model, seconds = train_ppo(game, steps, seed, log)
+    model, seconds, resumed_at = train_ppo(game, steps, seed, log)
     t0 = time.perf_counter()
     episodes = evaluate_ppo(model, game, seeds)
     import stable_baselines3
@@ -187,7 +246,8 @@ def ppo_baseline(game: str, steps: int = PPO_STEPS, seeds: Sequence[int] = SEEDS
     return summary(episodes, seeds, env_steps=int(model.num_timesteps), train_s=round(seconds, 1),
                    eval_s=round(time.perf_counter() - t0, 1), training_seed=seed, policy="CnnPolicy",
                    frames=[STACK, FRAME, FRAME], settings=PPO_SETTINGS, device="cpu",
-                   versions={"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__})
+                   versions={"stable_baselines3": stable_baselines3.__version__, "torch": torch.__version__},
+                   **({"resumed_at": resumed_at} if resumed_at else {}))
 
 
 # ----------------------------------------------------------------------------- storage

@@ -101,3 +101,32 @@ def test_a_champion_slower_than_a_millisecond_is_marked_as_searching():
     if by_name.get("breakout", {}).get("champion"):
         assert by_name["breakout"]["champion"]["decision"]["searches"] is True
         assert "searches" in results.atari_table(result).split("breakout", 1)[1].splitlines()[0]
+
+
+@pytest.mark.skipif(baselines.ppo_missing() is not None, reason="the ppo extra is not installed")
+def test_a_stopped_ppo_training_continues_from_its_checkpoint(tmp_path, monkeypatch):
+    monkeypatch.setenv("C2C_CHECKPOINTS", str(tmp_path))
+    real = baselines._checkpointer
+
+    def stopped_after_its_first_checkpoint(folder, every, spent, started, resumed_at):
+        callback = real(folder, every, spent, started, resumed_at)
+        save = callback._on_rollout_end
+
+        def then_stop():
+            save()
+            if (folder / "state.json").is_file() and not resumed_at:
+                raise KeyboardInterrupt          # as if the session ended here
+        callback._on_rollout_end = then_stop
+        return callback
+
+    monkeypatch.setattr(baselines, "_checkpointer", stopped_after_its_first_checkpoint)
+    with pytest.raises(KeyboardInterrupt):
+        baselines.train_ppo("breakout", steps=2048, checkpoint_every=1024, log=lambda s: None)
+    folder = baselines.checkpoint_dir("breakout", 2048, 0)
+    state = json.loads((folder / "state.json").read_text(encoding="utf-8"))
+    assert state["num_timesteps"] == 1024 and state["train_s"] > 0 and (folder / "model.zip").is_file()
+    said = []
+    model, seconds, resumed_at = baselines.train_ppo("breakout", steps=2048, checkpoint_every=1024, log=said.append)
+    assert resumed_at == [1024] and model.num_timesteps == 2048 and seconds > state["train_s"]
+    assert "continues from its checkpoint at 1,024 env steps" in said[0]
+    assert not folder.exists()                   # a finished training leaves no checkpoint
