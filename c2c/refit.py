@@ -194,9 +194,11 @@ def survival(source: str, variant: str | None, cap: int = MAX_TICKS, time_s: flo
 
     Called in an executor worker (or the host): the worker keeps the env, the
     child plays a copy of it. A policy that raises or returns a non-action
-    plays :data:`FALLBACK` (counted). A program that does not load, or a
-    rollout stopped by the time or memory limit or killed, scores ``ticks`` = 0
-    with the reason in ``error`` (``env_steps`` counts what was played, when known).
+    plays :data:`FALLBACK` (counted). A program that does not load (``end``
+    "rejected"), or a rollout stopped by the episode's time limit ("timeout"), one
+    decision's limit ("slow"), the memory limit ("memory") or killed, scores
+    ``ticks`` = 0 with the reason in ``error`` (``env_steps`` counts what was played,
+    when known).
     """
     from c2c import sandbox
     outcome = sandbox.run(_survive, source, _env(variant, cap), limits=sandbox.Limits(time_s=time_s))

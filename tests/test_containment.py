@@ -213,7 +213,7 @@ def test_an_interrupt_ends_the_running_child_within_a_second(tmp_path, signum):
 def test_serial_refit_rollouts_are_contained_too():
     bomb = "def policy(s):\n    hoard = []\n    while True:\n        hoard.append([0] * 1000000)\n"
     r = SerialExecutor().map(refit.survival, [(bomb, None, 100, 5.0)])[0]
-    assert r["ticks"] == 0 and r["end"] in ("memory", "timeout") and r["error"]
+    assert r["ticks"] == 0 and r["end"] in ("memory", "timeout", "slow") and r["error"]
 
 
 def test_a_patched_class_never_reaches_the_next_program():
