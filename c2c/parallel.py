@@ -70,8 +70,16 @@ class ProcessExecutor(SerialExecutor):
     kind = "process"
 
     def __init__(self, workers: int | None = None):
+        import signal
         self.workers = workers or default_workers()
-        self._pool = mp.get_context("fork").Pool(self.workers, initializer=_worker_signals)
+        # Fork the workers with SIGTERM at its default, so that one terminated before its
+        # initializer ran still dies (with c2c's handler it could swallow the signal and
+        # leave close() waiting forever); the initializer covers workers forked later.
+        previous = signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        try:
+            self._pool = mp.get_context("fork").Pool(self.workers, initializer=_worker_signals)
+        finally:
+            signal.signal(signal.SIGTERM, previous)
 
     def map(self, fn: Callable, items: Iterable[Sequence]) -> list:
         items = list(items)

@@ -266,3 +266,18 @@ def test_misbehaving_programs_through_the_cli(name, tmp_path, monkeypatch, capsy
     assert code in (0, 2), out
     assert len(out.out) + len(out.err) < 10_000                    # bounded, whatever the program said
     assert list(tmp_path.iterdir()) == [program]
+
+
+def test_a_pool_closed_at_once_never_hangs_under_c2cs_sigterm_handler():
+    """c2c's command turns SIGTERM into KeyboardInterrupt; a worker forked with that handler and
+    terminated before its initializer ran could swallow the signal and leave close() waiting."""
+    code = textwrap.dedent("""
+        import signal
+        from c2c import cli, parallel
+        signal.signal(signal.SIGTERM, cli._terminate)
+        for _ in range(40):
+            parallel.ProcessExecutor(2).close()
+        print("closed 40")
+    """)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "closed 40", out.stderr[-2000:]

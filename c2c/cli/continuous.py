@@ -7,7 +7,7 @@ from pathlib import Path
 from c2c import ars, parallel, program, prompts
 from c2c.continuous import (DEFAULT_MODEL, MAPS, PROMPT, TEST_SEEDS, Config, Synthesis, absent_names_problem,
                             env_version_options, eval_table, evaluate_champion, fit_table, load_champion,
-                            random_transitions)
+                            make_env, random_transitions)
 from c2c.envs.mujoco import VERSIONS as ENV_VERSIONS
 from c2c.llm import LLM, PendingAnswer
 
@@ -52,6 +52,7 @@ def run_fit_cli(args) -> int:
                     shared_sample=getattr(args, "shared_sample", False),
                     env_options=env_version_options(getattr(args, "env_version", "v5")))
     out = Path(args.out or f"runs/{args.task}-continuous")
+    make_env(config.task, config.env_options).close()      # a bad task or option fails before any worker starts
     llm = LLM(args.llm)
     executor = parallel.make_executor(args.executor, args.workers, args.address)
     try:
