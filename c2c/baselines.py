@@ -143,10 +143,7 @@ def _linear(start: float) -> Callable[[float], float]:
 def checkpoint_dir(game: str, steps: int, seed: int) -> Path:
     """Where an unfinished PPO training of ``game`` keeps its checkpoint (``$C2C_CHECKPOINTS`` or the cache)."""
     base = os.environ.get("C2C_CHECKPOINTS")
-    if not base:
-        cache = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        base = os.path.join(cache, "c2c", "ppo")
-    return Path(base) / f"{game}-{steps}-seed{seed}"
+    return (Path(base) if base else paths.cache() / "ppo") / f"{game}-{steps}-seed{seed}"
 
 
 def _checkpointer(folder: Path, every: int, spent_before: float, started: float, resumed_at: list[int]):

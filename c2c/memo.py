@@ -14,6 +14,7 @@ from importlib import metadata
 from pathlib import Path
 from typing import Any, Callable
 
+from c2c import paths
 from c2c.llm.types import canonical_json
 
 ENV_PACKAGES = ("gymnasium", "mujoco", "ale-py", "ocatari", "numpy")
@@ -34,8 +35,7 @@ def default_directory() -> Path:
     env = os.environ.get("C2C_MEMO_DIR")
     if env:
         return Path(env)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "c2c" / "memo"
+    return paths.cache() / "memo"
 
 
 def enabled() -> bool:

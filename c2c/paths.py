@@ -45,3 +45,9 @@ def is_installed_copy(path: str | os.PathLike) -> bool:
     except ValueError:
         return False
     return not (CHECKOUT / "pyproject.toml").is_file()
+
+
+def cache() -> Path:
+    """c2c's cache folder (``$XDG_CACHE_HOME/c2c``, else ``~/.cache/c2c``): the memo, PPO checkpoints."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return Path(base) / "c2c"

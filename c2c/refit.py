@@ -307,11 +307,6 @@ def objective_of(objective: "Objective | str | None", cap: int = MAX_TICKS) -> "
     return objective
 
 
-def _score(objective: Objective, source: str) -> dict:
-    """Runs in an executor worker: one rollout of ``source`` under ``objective``."""
-    return objective(source)
-
-
 # --- the searches ---------------------------------------------------------------------
 
 @dataclass
@@ -363,7 +358,7 @@ class _Search:
 
     def evaluate(self, batch: list[list[float]]) -> list[float]:
         sources = [self.constants.write(v) for v in batch]
-        results = self.executor.map(_score, [(self.objective, s) for s in sources])
+        results = self.executor.map(self.objective, [(s,) for s in sources])     # each in a worker
         for r in results:
             self.env_steps += r["env_steps"]
             self.rollouts += 1

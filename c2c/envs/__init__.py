@@ -56,12 +56,9 @@ class GameFacts:
     end_words: Mapping[str, str] = field(default_factory=lambda: CAP_WORDS)
 
 
-def end_words(*families: Mapping[str, str]) -> Mapping[str, str]:
+def end_words(own: Mapping[str, str]) -> Mapping[str, str]:
     """:data:`CAP_WORDS` and a family's own end reasons, read-only."""
-    merged = dict(CAP_WORDS)
-    for words in families:
-        merged.update(words)
-    return MappingProxyType(merged)
+    return MappingProxyType({**CAP_WORDS, **own})
 
 
 @dataclass(frozen=True)

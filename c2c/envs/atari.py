@@ -50,7 +50,7 @@ from typing import Any
 
 import gymnasium as gym
 
-from c2c.envs import EnvSpec, GameFacts, end_words, register, register_fallback
+from c2c.envs import GENERIC_MISSION, EnvSpec, GameFacts, end_words, register, register_fallback
 from c2c.envs.spaces import ActionNames, StateDict
 from c2c.schema import CONVENTIONS
 
@@ -86,10 +86,9 @@ END_WORDS = end_words({
 })
 
 
-def _facts(mission: str | None = None, ignore_contacts: tuple[str, ...] = (),
+def _facts(mission: str = GENERIC_MISSION, ignore_contacts: tuple[str, ...] = (),
            player: str = "player") -> GameFacts:
-    return GameFacts(mission=mission or GameFacts.mission, player=player,
-                     ignore_contacts=ignore_contacts, end_words=END_WORDS)
+    return GameFacts(mission=mission, player=player, ignore_contacts=ignore_contacts, end_words=END_WORDS)
 
 
 # What the prompts say about each game (mission line, the entity whose contacts are noted).

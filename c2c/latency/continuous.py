@@ -24,7 +24,7 @@ def _continuous_episode(champion: dict, env, seed: int, states: int) -> list:
     ep = play_episode(env, policy, seed, keep_states=True)
     if ep["error"]:
         raise RuntimeError(f"the episode ended early: {ep['error']}")
-    return evenly([list(pair) for pair in ep["states"]], states)
+    return evenly(ep["states"], states)         # (state, t) pairs; they cross back as JSON lists
 
 
 def _time_linear(champion: dict, env, states: list, repeats: int) -> list[float]:
