@@ -215,14 +215,17 @@ class Objects:
         """The (cached) list of objects of ``category``; empty if it is absent or not an entity."""
         built = self._built.get(category)
         if built is None:
-            built = self._built[category] = self._build(category)
+            self.get(category)
+            built = self._built[category]
         return built
 
     def _build(self, category: str) -> list[Obj]:
         """Read the objects of ``category`` from the state, skipping malformed positions.
 
         Well-formed instances take an inlined fast path; anything unusual (short lists,
-        non-pairs, other number types) goes through :func:`_read_carefully`.
+        non-pairs, other number types) goes through :func:`_read_carefully`. (A size or
+        velocity given as some other iterable of two plain numbers, such as a range, is
+        read as those two numbers by the fast path, as it always has been.)
         """
         state = self._state
         positions = state.get(category)
@@ -271,10 +274,57 @@ class Objects:
         return out
 
     def get(self, category: str) -> Obj | None:
-        """The first object of ``category``, or None if there is none."""
+        """The first object of ``category``, or None if there is none.
+
+        Every category is built here, on first access. The commonest one, a single
+        instance given as lists of plain ints and floats (a player, a ball), takes a
+        shortcut that makes the same :class:`Obj` as :meth:`_build` without its loop;
+        anything else goes to :meth:`_build`.
+        """
         built = self._built.get(category)
-        if built is None:
-            built = self._built[category] = self._build(category)
+        if built is not None:
+            return built[0] if built else None
+        state = self._state
+        try:
+            size_key, velocity_key, orientation_key = _FIELD_KEYS[category]
+            sizes, velocities = state[size_key], state[velocity_key]
+        except (KeyError, TypeError):
+            pass  # a category seen for the first time, not an entity, or without sizes or velocities
+        else:
+            positions = state.get(category)
+            orientations = state.get(orientation_key, ())
+            if (type(positions) is list and type(sizes) is list and type(velocities) is list
+                    and (type(orientations) is tuple or type(orientations) is list)
+                    and len(positions) == 1 and sizes and velocities):
+                position, size, velocity = positions[0], sizes[0], velocities[0]
+                if ((type(position) is list or type(position) is tuple)
+                        and (type(size) is list or type(size) is tuple)
+                        and (type(velocity) is list or type(velocity) is tuple)):
+                    try:
+                        x, y = position
+                        w, h = size
+                        dx, dy = velocity
+                    except ValueError:
+                        pass
+                    else:
+                        orientation = orientations[0] if orientations else None
+                        if ((type(x) is float or type(x) is int) and (type(y) is float or type(y) is int)
+                                and (type(w) is int or type(w) is float) and (type(h) is int or type(h) is float)
+                                and (type(dx) is float or type(dx) is int) and (type(dy) is float or type(dy) is int)
+                                and (orientation is None or type(orientation) in _FAST_NUMBER_TYPES)):
+                            obj = _new(Obj)
+                            obj.category = category
+                            obj.index = 0
+                            obj.x = x
+                            obj.y = y
+                            obj.w = w
+                            obj.h = h
+                            obj.dx = dx
+                            obj.dy = dy
+                            obj.orientation = orientation
+                            self._built[category] = [obj]
+                            return obj
+        built = self._built[category] = self._build(category)
         return built[0] if built else None
 
     def all(self, category: str) -> list[Obj]:
@@ -389,6 +439,12 @@ class ReferenceObjects(Objects):
     """
 
     __slots__ = ()
+
+    def get(self, category: str) -> ReferenceObj | None:
+        built = self._built.get(category)
+        if built is None:
+            built = self._built[category] = self._build(category)
+        return built[0] if built else None
 
     def _build(self, category: str) -> list[ReferenceObj]:
         state = self._state

@@ -206,6 +206,68 @@ def test_other_real_number_types_are_accepted():
     assert (ball.x, ball.y, ball.w, ball.h) == (1.5, 2.5, 2, 4)
 
 
+# Odd values for one field of one instance. get() has a shortcut for a category of one
+# instance; whatever the input, it must give exactly what the general reader (_build) gives.
+_ODD = [[3, 4], (3.5, 4.5), [3.0, 4], [True, 4], [3, False], [None, 1], "ab", [1], [1, 2, 3], None, 7,
+        {3: 0, 4: 0}, range(3, 5), frozenset((3,)), [[1], 2], 1.5]
+
+
+def _fields(o):
+    return None if o is None else (o.category, o.index, o.x, o.y, o.w, o.h, o.dx, o.dy, o.orientation,
+                                   [type(v) for v in (o.x, o.y, o.w, o.h, o.dx, o.dy)], type(o))
+
+
+@pytest.mark.parametrize("field", ["position", "size", "velocity", "orientation"])
+def test_the_shortcut_of_get_agrees_with_the_general_reader(field):
+    import numpy as np
+    odd = _ODD + [np.array([3, 4]), [np.float64(3), 4], (np.int64(3), 4), np.int8(2)]
+    good = {"position": [10.0, 20.0], "size": [4, 6], "velocity": [1.5, -2.0], "orientation": 3}
+    checked = 0
+    for value in odd + [good[field]]:
+        fields = dict(good, **{field: value})
+        for outer in (list, tuple):
+            for orientations in ([fields["orientation"]], (), "missing"):
+                state = {"ball": outer([fields["position"]]), "ball_size": outer([fields["size"]]),
+                         "ball_velocity": outer([fields["velocity"]])}
+                if orientations != "missing":
+                    state["ball_orientation"] = orientations
+                built = objects(state)._build("ball")
+                expected = _fields(built[0] if built else None)
+                for _ in range(2):      # the first build of "ball" in a process skips the shortcut
+                    objs = objects(state)
+                    assert _fields(objs.get("ball")) == expected, (field, value, outer, orientations)
+                    assert [_fields(o) for o in objs.all("ball")] == [_fields(o) for o in built]
+                checked += 1
+    assert checked == 6 * (len(odd) + 1)
+
+
+def test_the_shortcut_is_taken_for_an_env_like_state():
+    state = pong_state()
+    objects(state).get("ball")                      # the category names are now known
+    calls = []
+    original = Objects._build
+    try:
+        Objects._build = lambda self, category: calls.append(category) or original(self, category)
+        objs = objects(state)
+        assert objs.get("ball").x == 80.0 and objs.get("player").y == 100.0
+        assert objs.all("enemy")[0].dy == -1
+        assert calls == []
+        state["ball"].append([1.0, 2.0])            # two instances: the general reader
+        assert [b.x for b in objects(state).all("ball")] == [80.0, 1.0] and calls == ["ball"]
+    finally:
+        Objects._build = original
+
+
+def test_get_and_all_give_the_same_objects():
+    state = flappy_state()
+    objs = objects(state)
+    bird = objs.get("bird")
+    assert objs.all("bird") == [bird] and objs.all("bird")[0] is bird
+    pipes = objs.all("pipe")
+    assert objs.get("pipe") is pipes[0]
+    assert list(objs)[0] is bird and objs.nearest(bird, "pipe") in pipes
+
+
 def test_state_is_not_mutated():
     for make in (pong_state, flappy_state, oriented_state):
         state = make()
@@ -334,11 +396,17 @@ def test_lazy_build_reads_only_requested_categories():
             self.asked.append(key)
             return super().get(key, default)
 
-    state = CountingDict(flappy_state())
-    objs = objects(state)
-    objs.get("bird")
-    objs.get("bird")
-    assert state.asked == ["bird", "bird_size", "bird_velocity", "bird_orientation"]
+        def __getitem__(self, key):
+            self.asked.append(key)
+            return super().__getitem__(key)
+
+    for _ in range(2):     # the first build of a category name in a process, then the shortcut
+        state = CountingDict(flappy_state())
+        objs = objects(state)
+        objs.get("bird")
+        objs.get("bird")
+        assert set(state.asked) == {"bird", "bird_size", "bird_velocity", "bird_orientation"}
+        assert len(state.asked) == 4
 
 
 def test_states_stay_json_serialisable():
