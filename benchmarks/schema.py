@@ -9,14 +9,18 @@ not count):
   (d) on a Breakout-like state of 60 blocks: the lowest block, from the raw lists;
   (e) the same through ``objects(state).all("block")``;
 and an empty call for the loop and call overhead. Prints microseconds per call,
-(b)/(a), and what the object API adds: (b) - (a) per decision, (e) - (d) per block.
+(b)/(a), and what the object API adds: (b) - (a) per decision (target: at most
+1.5 us on CI's CPython), (e) - (d) per block. The interpreter matters (a PGO build
+is faster), so the first line names it.
 
     /work/venv/bin/python benchmarks/schema.py [--quick]
 """
 from __future__ import annotations
 
 import argparse
+import platform
 import statistics
+import sys
 import time
 
 from c2c.schema import objects
@@ -126,7 +130,8 @@ def main() -> None:
     many = [dict_lowest_block, objects_lowest_block]
     ns.update(time_per_call_ns(many, BLOCKS_STATE, calls // 20 or 1, blocks))
 
-    print(f"{blocks} blocks of {calls} calls, median of blocks, CPU microseconds per call")
+    print(f"{platform.python_implementation()} {platform.python_version()} ({sys.executable}); "
+          f"{blocks} blocks of {calls} calls, median of blocks, CPU microseconds per call")
     print(f"  empty call (overhead)                 {ns['empty_call'] / 1000:8.3f} us")
     print(f"  (a) dict-only decision                {ns['dict_decision'] / 1000:8.3f} us")
     print(f"  (b) decision through objects(state)   {ns['objects_decision'] / 1000:8.3f} us")
@@ -134,7 +139,8 @@ def main() -> None:
     ratio = ns["objects_decision"] / ns["dict_decision"]
     print(f"  ratio (b)/(a)                         {ratio:8.2f}")
     added = (ns["objects_decision"] - ns["dict_decision"]) / 1000
-    print(f"  added by the object API, (b) - (a)    {added:8.3f} us")
+    verdict = "met" if added <= 1.5 else "NOT met"
+    print(f"  added by the object API, (b) - (a)    {added:8.3f} us   (target <= 1.5 us: {verdict})")
     print(f"  (d) lowest of {N_BLOCKS} blocks, raw lists      {ns['dict_lowest_block'] / 1000:8.3f} us")
     print(f"  (e) lowest of {N_BLOCKS} blocks, objects()      {ns['objects_lowest_block'] / 1000:8.3f} us")
     per_block = (ns["objects_lowest_block"] - ns["dict_lowest_block"]) / N_BLOCKS / 1000

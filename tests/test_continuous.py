@@ -220,6 +220,21 @@ def test_the_latency_decision_is_the_fits_decision():
         bad({}, 0)
 
 
+def test_the_action_bounds_are_held_as_float64_and_change_no_action():
+    """gymnasium's float32 bounds are cast once; every action is bit for bit the one clipped by them."""
+    from c2c.continuous.fitting import LinearPolicy
+    rng = np.random.default_rng(3)
+    low32, high32 = np.full(3, -0.4, dtype=np.float32), np.array([0.4, 1.0, 0.7], dtype=np.float32)
+    W, shift, scale = rng.normal(size=(3, 5)), rng.normal(size=5), rng.uniform(0.5, 2.0, size=5)
+    policy = LinearPolicy(None, 5, W, shift, scale, low32, high32)
+    assert policy.low.dtype == policy.high.dtype == np.float64
+    for _ in range(200):
+        x = rng.normal(scale=3.0, size=5)
+        expected = np.minimum(np.maximum(W @ ((x - shift) / scale), low32), high32)
+        got = policy.act(x)
+        assert got.dtype == expected.dtype == np.float64 and got.tobytes() == expected.tobytes()
+
+
 def _small_fit(executor):
     return continuous.fit_map(TASK, PENDULUM, ars.ARSConfig(iterations=4, probe_every=2), executor, m=M,
                               progress=False)

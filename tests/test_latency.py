@@ -102,7 +102,7 @@ def test_run_measures_each_discrete_champion_and_labels_the_paper(tmp_path):
     empty.mkdir()
     result = latency.run(states=10, repeats=2, ppo=False, runs=run.parents[1], continuous=empty, cassettes=empty)
     measured = [r for r in result["rows"] if r["source"] == "measured"]
-    assert [r["name"] for r in measured] == ["flappy champion policy(state)"]
+    assert [r["name"] for r in measured] == ["flappy champion policy(state) (run hover)"]
     assert measured[0]["states"] == 10 and measured[0]["repeats"] == 2
     assert measured[0]["median_s"] > 0 and measured[0]["p5_s"] <= measured[0]["median_s"] <= measured[0]["p95_s"]
     paper = [r for r in result["rows"] if r["source"] == "paper"]
@@ -178,11 +178,12 @@ def test_programs_time_in_a_child_interpreter_and_label_it(tmp_path):
     phi = {"task": "toy", "source": "def terms(state, t):\n    return [state['a'][0] * t, 1.0]\n",
            "states": [({"a": [float(i)]}, i) for i in range(4)]}
     programs = latency.child_programs([ch], [phi, {"task": "toy", "source": None, "states": []}])
-    assert [p["name"] for p in programs] == ["flappy champion policy(state)", "toy feature map phi(o, t) only"]
+    assert [p["name"] for p in programs] == ["flappy champion policy(state) (run hover)",
+                                             "toy feature map phi(o, t) only"]
     rows = latency.python_rows(sys.executable, programs, repeats=2)
     assert [r["source"] for r in rows] == ["measured", "measured"]
     assert [r["states"] for r in rows] == [6, 4]
-    assert rows[0]["name"].startswith("flappy champion policy(state) [CPython ")
+    assert rows[0]["name"].startswith("flappy champion policy(state) (run hover) [CPython ")
     assert rows[0]["python"]["executable"] and rows[1]["kind"] == "feature map"
     assert all(0 < r["p5_s"] <= r["median_s"] <= r["p95_s"] for r in rows)
     json.dumps(rows)
@@ -220,3 +221,15 @@ def test_interpreter_speedups_compare_each_program_with_the_first_interpreter():
             {"name": "plain", "source": "measured", "median_s": 1.0}]
     got = latency.interpreter_speedups(rows)
     assert [(q["program"], q["python"], q["speedup"]) for q in got] == [("a", "/two", 2.0), ("b", "/two", 3.0)]
+
+
+def test_rows_of_runs_of_one_game_have_their_own_names():
+    """Three Flappy runs: three names, so each is compared with itself under another interpreter."""
+    names = [latency.row_name({"game": "flappy", "run": f"/x/fixtures/runs/{run}/run.json"})
+             for run in ("flappy", "flappy-2", "flappy-3")]
+    assert names == ["flappy champion policy(state)", "flappy champion policy(state) (run flappy-2)",
+                     "flappy champion policy(state) (run flappy-3)"]
+    rows = [{"name": f"{n} [{py}]", "source": "measured", "median_s": m, "python": {"executable": py, "version": "3"}}
+            for py, scale in (("/a", 1.0), ("/b", 0.5)) for n, m in zip(names, (1.0 * scale, 2.0 * scale, 3.0 * scale))]
+    got = latency.interpreter_speedups(rows)
+    assert [(q["program"], q["speedup"]) for q in got] == [(n, 2.0) for n in names]

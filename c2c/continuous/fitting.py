@@ -54,7 +54,10 @@ class LinearPolicy:
 
     def __init__(self, terms, m: int, W: np.ndarray, shift: np.ndarray, scale: np.ndarray, low, high):
         self.terms, self.m = terms, m
-        self.W, self.shift, self.scale, self.low, self.high = W, shift, scale, low, high
+        self.W, self.shift, self.scale = W, shift, scale
+        # The action bounds as float64 once (gymnasium gives float32): the clip then casts
+        # nothing per decision; float32 -> float64 is exact, so every action is the same.
+        self.low, self.high = np.asarray(low, dtype=np.float64), np.asarray(high, dtype=np.float64)
 
     @classmethod
     def of_champion(cls, champion: dict, terms, env) -> "LinearPolicy":

@@ -46,7 +46,7 @@ One job per module, every name re-exported here (``latency.X``):
 The ``c2c latency`` command is in :mod:`c2c.cli.latency`.
 """
 from c2c.latency.continuous import continuous_champion, time_champion
-from c2c.latency.discrete import discrete_champion, measure_reactivity, time_discrete_champion
+from c2c.latency.discrete import discrete_champion, measure_reactivity, row_name, time_discrete_champion
 from c2c.latency.interpreters import (ROOT, _time_in_child, child_programs, interpreter_speedups, python_rows,
                                       this_interpreter)
 from c2c.latency.ppo import ATARI_ACTIONS, ATARI_FRAMES, CNN, FRAME_SEED, MLP, atari_frames, ppo_missing, ppo_rows
@@ -60,7 +60,7 @@ __all__ = [
     "DEFAULT_STATES", "DEFAULT_REPEATS", "TIMING_LIMIT_S", "time_per_state", "summarize", "measure", "row",
     "skipped", "evenly", "timed_contained", "time_program",
     # discrete
-    "discrete_champion", "time_discrete_champion", "measure_reactivity",
+    "discrete_champion", "row_name", "time_discrete_champion", "measure_reactivity",
     # continuous
     "continuous_champion", "time_champion",
     # ppo

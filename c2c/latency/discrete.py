@@ -30,6 +30,14 @@ def discrete_champion(run: str | Path, states: int = DEFAULT_STATES) -> dict:
             "score": ep.score, "ticks": ep.ticks, "conventions": p["env_options"].get("conventions", "c2c")}
 
 
+def row_name(champion: dict) -> str:
+    """The table's name for a discrete champion: its game, and its run's folder when that differs
+    (three Flappy runs: ``flappy champion policy(state)``, ``flappy champion policy(state) (run flappy-2)``)."""
+    run = Path(champion["run"]).parent.name
+    suffix = "" if run == champion["game"] else f" (run {run})"
+    return f"{champion['game']} champion policy(state){suffix}"
+
+
 def time_discrete_champion(run: str | Path, states: int = DEFAULT_STATES,
                            repeats: int = DEFAULT_REPEATS) -> tuple[dict, list[float]]:
     """A run's champion with its states (:func:`discrete_champion`) and its per-state timings."""

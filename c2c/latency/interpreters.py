@@ -14,6 +14,7 @@ import sys
 from pathlib import Path
 from typing import Sequence
 
+from c2c.latency.discrete import row_name
 from c2c.latency.timing import DEFAULT_REPEATS, skipped, summarize, time_program
 
 ROOT = Path(__file__).resolve().parents[2]          # where the c2c package is imported from
@@ -30,7 +31,7 @@ def child_programs(discrete: Sequence[dict], continuous: Sequence[dict]) -> list
     ``discrete`` items come from :func:`discrete_champion`, ``continuous`` items from
     :func:`continuous_champion` (the raw-observation baselines have no program and are left out).
     """
-    out = [{"name": f"{ch['game']} champion policy(state)", "kind": "controller", "entry": "policy",
+    out = [{"name": row_name(ch), "kind": "controller", "entry": "policy",
             "source": ch["source"], "args": [[s] for s in ch["states"]],
             "conventions": ch.get("conventions", "c2c")} for ch in discrete]
     for ch in continuous:

@@ -10,7 +10,7 @@ from typing import Callable, Sequence
 from c2c import paths
 from c2c.champions import continuous_champions, discrete_runs
 from c2c.latency.continuous import continuous_champion, time_champion
-from c2c.latency.discrete import time_discrete_champion
+from c2c.latency.discrete import row_name, time_discrete_champion
 from c2c.latency.interpreters import child_programs, interpreter_speedups, python_rows
 from c2c.latency.ppo import ppo_rows
 from c2c.latency.recorded import CASSETTES, PAPER, llm_rows, paper_rows
@@ -35,7 +35,7 @@ def run(states: int = DEFAULT_STATES, repeats: int = DEFAULT_REPEATS, *, ppo: bo
         log(f"playing the champion of {path} to collect its states")
         ch, per_state = time_discrete_champion(path, states, repeats)
         played_discrete.append(ch)
-        rows.append(row(f"{ch['game']} champion policy(state)", per_state, repeats,
+        rows.append(row(row_name(ch), per_state, repeats,
                         note=f"{ch['run']}; object API included; timed in a contained child; "
                              f"episode score {ch['score']}, {ch['ticks']} ticks"))
     for path in continuous_champions(continuous, runs):
