@@ -16,7 +16,6 @@ over the baseline.
 from __future__ import annotations
 
 import argparse
-import json
 import platform
 import statistics
 import sys
@@ -25,7 +24,7 @@ import time
 import numpy as np
 
 from c2c import ars, champions
-from c2c.continuous import CHAMPION_FORMAT, make_env
+from c2c.continuous import load_champion, make_env
 from c2c.continuous.checks import _as_terms
 from c2c.continuous.fitting import LinearPolicy
 
@@ -54,8 +53,8 @@ def main() -> None:
           f"{VECTORS} vectors x {rounds} rounds per block, median of {blocks} blocks, CPU microseconds per call")
     print(f"  {'task':<24}{'W':>8}{'(i) check':>11}{'(ii) act':>10}{'W @ x':>9}{'(i)+(ii) / W @ x':>18}")
     for path in champions.continuous_champions():
-        data = json.loads(path.read_text(encoding="utf-8"))
-        if data.get("format") != CHAMPION_FORMAT or data.get("source") is None:
+        data = load_champion(path)
+        if data["source"] is None:
             continue                                 # raw-observation baselines have no map to check
         policy = LinearPolicy.of_champion(data, None, make_env(data["task"], data.get("env_options") or {}))
         m = policy.m

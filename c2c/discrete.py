@@ -11,7 +11,6 @@ into the next prompt.
 from __future__ import annotations
 
 import dataclasses
-import json
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -67,8 +66,7 @@ class Champion:
 
     ``episode`` and ``program`` are indexes into the record; ``calls`` the LLM calls up
     to and including the one that wrote the program; ``env_steps_before`` the env
-    steps of the episodes before it. ``played`` is the episode itself (kept in
-    memory, for comparisons; not stored).
+    steps of the episodes before it.
     """
 
     episode: int
@@ -78,15 +76,14 @@ class Champion:
     fallbacks: int | None
     calls: int
     env_steps_before: int
-    played: Episode = field(compare=False, repr=False)
 
     def to_dict(self) -> dict:
         return {"episode": self.episode, "program": self.program, "score": self.score, "ticks": self.ticks,
                 "fallbacks": self.fallbacks, "calls": self.calls, "env_steps_before": self.env_steps_before}
 
 
-def champion_key(ep: Episode) -> tuple:
-    """Higher is better: score, then ticks survived, then fewer fallback actions."""
+def champion_key(ep: Episode | Champion) -> tuple:
+    """Higher is better: score, then ticks survived, then fewer fallback actions (of an episode or a champion)."""
     return (ep.score if ep.score is not None else float("-inf"), ep.ticks or 0, -(ep.fallbacks or 0))
 
 
@@ -200,7 +197,7 @@ class Revision:
                 t0 = time.perf_counter()
                 ep = self.play(current)
                 record.add_time("env", time.perf_counter() - t0)
-                is_new_best = champion is None or champion_key(ep) > champion_key(champion.played)
+                is_new_best = champion is None or champion_key(ep) > champion_key(champion)
                 text = feedback.episode_feedback(ep, number=number, champion=champion and champion.to_dict(),
                                                  player=self.facts.player, ignore=self.facts.ignore_contacts,
                                                  end_words=self.facts.end_words,
@@ -215,8 +212,7 @@ class Revision:
                 if is_new_best:
                     steps_before = sum(e["env_steps"] or 0 for e in record.episodes[:index])
                     champion = Champion(episode=index, program=current_index, score=ep.score, ticks=ep.ticks,
-                                        fallbacks=ep.fallbacks, calls=number, env_steps_before=steps_before,
-                                        played=ep)
+                                        fallbacks=ep.fallbacks, calls=number, env_steps_before=steps_before)
                     record.set_champion(champion.to_dict())
                     record.totals["env_steps_before_champion"] = steps_before
                     record.save()

@@ -325,11 +325,10 @@ class Refit:
     budget: int | None = None
     errors: list[str] = field(default_factory=list)   # distinct rollout failures (evidence)
     notes: list[str] = field(default_factory=list)    # how the search ended
+    unit: str = "ticks"           # what before and after count ("ticks", "points")
 
     def to_dict(self) -> dict:
         return dict(self.__dict__)
-
-    unit: str = "ticks"
 
     def summary(self) -> str:
         return (f"{self.method} on {self.objective}: {self.before} -> {self.after} {self.unit}, "

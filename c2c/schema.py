@@ -312,7 +312,7 @@ class Objects:
                                 and (type(w) is int or type(w) is float) and (type(h) is int or type(h) is float)
                                 and (type(dx) is float or type(dx) is int) and (type(dy) is float or type(dy) is int)
                                 and (orientation is None or type(orientation) in _FAST_NUMBER_TYPES)):
-                            obj = _new(Obj)
+                            obj = _new(Obj)     # the stores of _build's fast path, index 0
                             obj.category = category
                             obj.index = 0
                             obj.x = x

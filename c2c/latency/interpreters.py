@@ -11,13 +11,13 @@ import json
 import platform
 import subprocess
 import sys
-from pathlib import Path
 from typing import Sequence
 
+from c2c import paths
 from c2c.latency.discrete import row_name
 from c2c.latency.timing import DEFAULT_REPEATS, skipped, summarize, time_program
 
-ROOT = Path(__file__).resolve().parents[2]          # where the c2c package is imported from
+ROOT = paths.CHECKOUT          # where the c2c package is imported from (the child puts it on sys.path)
 
 
 def this_interpreter() -> dict:
